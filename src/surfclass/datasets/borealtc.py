@@ -1,0 +1,106 @@
+"""BorealTC: `<root>/<CLASS>/pro_XX.csv` (6.5 Hz motors) and `imu_XX.csv` (100 Hz IMU)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from surfclass.datasets.base import RunSource, check_table, read_csv
+from surfclass.datasets.definition import DatasetDefinition
+from surfclass.errors import DataError
+from surfclass.features.align import ALIGN_METHODS, align
+from surfclass.features.energy import electrical_power, ke1, motor_voltage, yaw_rate
+
+PRO_COLUMNS = ["curL", "curR", "velL", "velR"]
+IMU_COLUMNS = ["wx", "wy", "wz", "ax", "ay", "az"]
+DERIVED_COLUMNS = ["Ke1", "movedir", "powerL", "powerR"]
+RUN_FILE = re.compile(r"^(pro|imu)_(\d+)\.csv$")
+
+
+def derive_energy_features(motors: pd.DataFrame, definition: DatasetDefinition) -> pd.DataFrame:
+    """Ke1, movedir (yaw rate from wheel speeds) and per-side electrical power from curL/R and velL/R."""
+    c = definition.constant
+    currents = motors[["curL", "curR"]].to_numpy(np.float64)
+    shaft_speed = motors[["velL", "velR"]].to_numpy(np.float64) / c("wheel_radius") * c("gear_ratio")
+    voltages = motor_voltage(currents, shaft_speed, c("armature_resistance"), c("back_emf_constant"))
+    power = electrical_power(currents, voltages)
+    return pd.DataFrame(
+        {
+            "Ke1": ke1(currents, voltages, c("no_load_current")),
+            "movedir": yaw_rate(motors["velL"], motors["velR"], c("effective_track")),
+            "powerL": power[:, 0],
+            "powerR": power[:, 1],
+        },
+        index=motors.index,
+    )
+
+
+class BorealTCLoader:
+    """Loader for the BorealTC folder layout; MIXED (and any excluded class) is left out."""
+
+    def index_files(self, definition: DatasetDefinition, source: Path) -> list[Path]:
+        return []
+
+    def discover(self, definition: DatasetDefinition, source: Path) -> list[RunSource]:
+        runs = []
+        known = set(definition.classes)
+        excluded = set(definition.excluded_classes)
+        for folder in sorted(p for p in source.iterdir() if p.is_dir() and not p.name.startswith(".")):
+            label = folder.name.lower()
+            if label in excluded:
+                continue
+            if label not in known:
+                raise DataError(
+                    f"unknown class folder {folder.name!r}; expected one of "
+                    f"{', '.join(c.upper() for c in sorted(known | excluded))}",
+                    file=folder,
+                )
+            files: dict[str, dict[str, Path]] = {"pro": {}, "imu": {}}
+            for path in folder.iterdir():
+                match = RUN_FILE.match(path.name)
+                if match:
+                    files[match.group(1)][match.group(2)] = path
+            for index in sorted(files["imu"].keys() - files["pro"].keys()):
+                raise DataError(f"imu_{index}.csv has no matching pro_{index}.csv", file=files["imu"][index])
+            for index in sorted(files["pro"]):
+                run = RunSource(name=f"{folder.name}/{index}", label=label, files={"pro": files["pro"][index]})
+                if index in files["imu"]:
+                    run.files["imu"] = files["imu"][index]
+                else:
+                    run.missing["imu"] = folder / f"imu_{index}.csv"
+                runs.append(run)
+        found = {r.label for r in runs}
+        for label in definition.classes:
+            if label not in found:
+                raise DataError(f"no runs for class {label!r} (expected folder {label.upper()}/)", file=source)
+        return runs
+
+    def load_run(
+        self, definition: DatasetDefinition, run: RunSource, options: dict[str, Any]
+    ) -> dict[str, pd.DataFrame]:
+        method = options.get("imu_alignment", "hold")
+        if method not in ALIGN_METHODS:
+            raise DataError(f"unknown IMU alignment {method!r}; expected one of {', '.join(ALIGN_METHODS)}")
+        pro_file = run.files["pro"]
+        pro = check_table(read_csv(pro_file, run.name), file=pro_file, run=run.name, columns=PRO_COLUMNS,
+                          time_column="time")
+        tables = {"pro": pd.concat([pro, derive_energy_features(pro, definition)], axis=1)}
+        if "imu" not in run.files:
+            return tables
+        imu_file = run.files["imu"]
+        imu = check_table(read_csv(imu_file, run.name), file=imu_file, run=run.name, columns=IMU_COLUMNS,
+                          time_column="time")
+        pro_time = pro["time"].to_numpy()
+        # Keep IMU rows covered by the motor stream: up to one motor period after its last sample.
+        horizon = pro_time[-1] + 1.0 / definition.views["pro"].rate
+        imu = imu[(imu["time"] >= pro_time[0]) & (imu["time"] <= horizon)].reset_index(drop=True)
+        if len(imu) == 0:
+            raise DataError("IMU and motor streams do not overlap in time", file=imu_file, run=run.name)
+        held = align(method, pro_time, pro[PRO_COLUMNS].to_numpy(), imu["time"].to_numpy())
+        motors = pd.DataFrame(held, columns=PRO_COLUMNS)
+        tables["imu"] = pd.concat([imu, motors, derive_energy_features(motors, definition)], axis=1)
+        return tables

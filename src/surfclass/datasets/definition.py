@@ -1,0 +1,128 @@
+"""Dataset definitions: classes, views, feature sets and constants, read from YAML data files."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import Any
+
+import yaml
+
+from surfclass.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class ViewSpec:
+    """A table of one dataset at one sampling rate."""
+
+    name: str
+    rate: float
+    description: str
+
+
+@dataclass(frozen=True)
+class FeatureSet:
+    """Named input columns of one view."""
+
+    name: str
+    view: str
+    columns: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Constant:
+    value: Any
+    unit: str
+    source: str
+
+
+@dataclass(frozen=True)
+class DatasetDefinition:
+    """Everything a loader and the downstream pipeline need to know about a dataset."""
+
+    name: str
+    title: str
+    folder: str
+    loader: str
+    licence: str
+    home: str
+    classes: tuple[str, ...]
+    excluded_classes: tuple[str, ...]
+    views: dict[str, ViewSpec]
+    feature_sets: dict[str, FeatureSet]
+    constants: dict[str, Constant] = field(default_factory=dict)
+    loader_options: dict[str, Any] = field(default_factory=dict)
+
+    def constant(self, name: str) -> Any:
+        return self.constants[name].value
+
+    def feature_set(self, name: str) -> FeatureSet:
+        if name not in self.feature_sets:
+            raise ConfigError(
+                f"dataset {self.name!r} has no feature set {name!r}; "
+                f"known: {', '.join(self.feature_sets)}"
+            )
+        return self.feature_sets[name]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "title": self.title,
+            "folder": self.folder,
+            "licence": self.licence,
+            "home": self.home,
+            "classes": list(self.classes),
+            "excluded_classes": list(self.excluded_classes),
+            "views": {v.name: {"rate": v.rate, "description": v.description} for v in self.views.values()},
+            "feature_sets": {f.name: {"view": f.view, "columns": list(f.columns)} for f in self.feature_sets.values()},
+            "constants": {k: {"value": c.value, "unit": c.unit, "source": c.source} for k, c in self.constants.items()},
+        }
+
+
+def parse_definition(raw: dict[str, Any], origin: str) -> DatasetDefinition:
+    """Build a definition from its YAML mapping; `origin` names the file in error messages."""
+    required = ("name", "folder", "loader", "classes", "views", "feature_sets")
+    for key in required:
+        if key not in raw:
+            raise ConfigError(f"{origin}: missing key {key!r}")
+    classes = tuple(raw["classes"])
+    if list(classes) != sorted(classes):
+        raise ConfigError(f"{origin}: classes must be listed in alphabetical order (label codes follow it)")
+    views = {
+        name: ViewSpec(name=name, rate=float(spec["rate"]), description=spec.get("description", ""))
+        for name, spec in raw["views"].items()
+    }
+    feature_sets = {}
+    for name, spec in raw["feature_sets"].items():
+        if spec["view"] not in views:
+            raise ConfigError(f"{origin}: feature set {name!r} names unknown view {spec['view']!r}")
+        feature_sets[name] = FeatureSet(name=name, view=spec["view"], columns=tuple(spec["columns"]))
+    constants = {
+        name: Constant(value=spec["value"], unit=str(spec.get("unit", "")), source=str(spec.get("source", "")))
+        for name, spec in (raw.get("constants") or {}).items()
+    }
+    return DatasetDefinition(
+        name=raw["name"],
+        title=raw.get("title", raw["name"]),
+        folder=raw["folder"],
+        loader=raw["loader"],
+        licence=raw.get("licence", ""),
+        home=raw.get("home", ""),
+        classes=classes,
+        excluded_classes=tuple(raw.get("excluded_classes") or ()),
+        views=views,
+        feature_sets=feature_sets,
+        constants=constants,
+        loader_options=dict(raw.get("loader_options") or {}),
+    )
+
+
+def builtin_definitions() -> dict[str, DatasetDefinition]:
+    """The definitions shipped in `surfclass/datasets/definitions/*.yaml`, by name."""
+    folder = resources.files("surfclass.datasets") / "definitions"
+    found = {}
+    for entry in sorted(folder.iterdir(), key=lambda p: p.name):
+        if entry.name.endswith(".yaml"):
+            definition = parse_definition(yaml.safe_load(entry.read_text()), entry.name)
+            found[definition.name] = definition
+    return found

@@ -1,0 +1,42 @@
+name: kedzierski-4w
+title: Kędzierski et al. — skid-steer robot, 4-wheel configuration, 10 indoor surfaces (EAAI 2026)
+folder: kedzierski
+loader: kedzierski-export
+licence: CC BY-NC 4.0
+home: https://data.mendeley.com/datasets/j73s4z6mnv (raw ROS bags); processed export from the authors' repository lukasz-kedzierski/surface-classification, commit 92fbbae
+classes: [artificial_grass, ceramic_tiles, eva_foam_tiles, foam_underlayment, laminate_flooring, linoleum, long_carpet, osb, pvc_foamboard, short_carpet]
+excluded_classes: []
+views:
+  imu:
+    rate: 100.0
+    description: uniform 100 Hz grid on the IMU clock; servo load and speed linearly interpolated onto it
+feature_sets:
+  set_1: {view: imu, columns: [wheel_angular_velocity.1, wheel_angular_velocity.2, wheel_angular_velocity.3, wheel_angular_velocity.4, wheel_load.1, wheel_load.2, wheel_load.3, wheel_load.4]}
+  set_2: {view: imu, columns: [wheel_angular_velocity.1, wheel_angular_velocity.2, wheel_angular_velocity.3, wheel_angular_velocity.4, wheel_load.1, wheel_load.2, wheel_load.3, wheel_load.4, estimated_power.1, estimated_power.2, estimated_power.3, estimated_power.4]}
+  set_3: {view: imu, columns: [robot_omega, estimated_power.1, estimated_power.2, estimated_power.3, estimated_power.4]}
+  set_4: {view: imu, columns: [wheel_angular_velocity.1, wheel_angular_velocity.2, wheel_angular_velocity.3, wheel_angular_velocity.4, linear_acceleration.x, linear_acceleration.y, linear_acceleration.z, angular_velocity.x, angular_velocity.y, angular_velocity.z]}
+  set_5: {view: imu, columns: [wheel_angular_velocity.1, wheel_angular_velocity.2, wheel_angular_velocity.3, wheel_angular_velocity.4, wheel_load.1, wheel_load.2, wheel_load.3, wheel_load.4, linear_acceleration.x, linear_acceleration.y, linear_acceleration.z, angular_velocity.x, angular_velocity.y, angular_velocity.z]}
+  set_6: {view: imu, columns: [wheel_angular_velocity.1, wheel_angular_velocity.2, wheel_angular_velocity.3, wheel_angular_velocity.4, wheel_load.1, wheel_load.2, wheel_load.3, wheel_load.4, estimated_power.1, estimated_power.2, estimated_power.3, estimated_power.4, linear_acceleration.x, linear_acceleration.y, linear_acceleration.z, angular_velocity.x, angular_velocity.y, angular_velocity.z]}
+loader_options:
+  kinematics: 4W
+  wheels: 4
+  surface_names:
+    laminate_flooring: [1_Panele, 'Laminate flooring']
+    short_carpet: [2_Wykladzina_czarna, 'Carpet (short fibers)']
+    long_carpet: [3_Wykladzina_jasna, 'Carpet (long fibers)']
+    artificial_grass: [4_Trawa, 'Artificial grass']
+    pvc_foamboard: [5_Spienione_PCV, 'PVC foamboard']
+    linoleum: [6_Linoleum, Linoleum]
+    ceramic_tiles: [7_Plytki_w_sali, 'Ceramic tiles']
+    osb: [8_Pusta_plyta, OSB]
+    foam_underlayment: [9_podklady, 'Foam underlayment']
+    eva_foam_tiles: [10_Mata_ukladana, 'EVA foam tiles']
+constants:
+  left_wheels:
+    value: [1, 4]
+    unit: wheel index
+    source: "Kędzierski code, src/utils/processing.py: circular wheel indexing"
+  right_wheels:
+    value: [2, 3]
+    unit: wheel index
+    source: "Kędzierski code, src/utils/processing.py: circular wheel indexing"

@@ -1,0 +1,243 @@
+"""Prepared data: `prepare` turns a source folder into Parquet views plus a manifest; `PreparedDataset` reads them.
+
+Layout of `<workdir>/prepared/<dataset>/`:
+  manifest.json        inputs (sha256), options, runs (rows and duration per view), class counts, missing files
+  view-<name>.parquet  all runs of one view: run, label, time, channels (float32), runs contiguous in time order
+  splits/              saved splits (see surfclass.splits)
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from surfclass import __version__
+from surfclass.datasets import get_dataset, get_loader
+from surfclass.datasets.definition import DatasetDefinition, FeatureSet
+from surfclass.errors import ConfigError, DataError
+from surfclass.io import atomic_directory, read_json, sha256_file, sha256_json, write_json_atomic
+from surfclass.paths import prepared_dir, resolve_source, resolve_workdir
+from surfclass.progress import track
+
+MANIFEST = "manifest.json"
+DEFAULT_OPTIONS: dict[str, dict[str, Any]] = {"borealtc": {"imu_alignment": "hold"}}
+
+
+@dataclass
+class PrepareResult:
+    path: Path
+    status: str  # "prepared" or "up-to-date"
+    manifest: dict[str, Any]
+
+
+def prepare(
+    name: str,
+    source: str | Path | None = None,
+    workdir: str | Path | None = None,
+    options: dict[str, Any] | None = None,
+    progress: bool = True,
+    force: bool = False,
+) -> PrepareResult:
+    """Validate a dataset's source files and write its views as Parquet with a manifest.
+
+    Does nothing when the inputs (by sha256), options and package version are unchanged, unless `force`.
+    The output folder is replaced whole and only after every run was read, so a failure leaves
+    the previous state untouched.
+    """
+    definition = get_dataset(name)
+    loader = get_loader(definition)
+    source_dir = resolve_source(definition.folder, source)
+    target = prepared_dir(resolve_workdir(workdir), name)
+    options = {**DEFAULT_OPTIONS.get(definition.loader, {}), **(options or {})}
+    runs = loader.discover(definition, source_dir)
+    files = [*loader.index_files(definition, source_dir), *(p for r in runs for p in r.files.values())]
+    inputs = {
+        str(p.relative_to(source_dir)): {"sha256": sha256_file(p), "bytes": p.stat().st_size}
+        for p in track(files, "hashing inputs", enabled=progress)
+    }
+    fingerprint = sha256_json(
+        {"inputs": inputs, "options": options, "version": __version__, "definition": definition.to_dict()}
+    )
+    manifest_path = target / MANIFEST
+    if not force and manifest_path.is_file():
+        existing = read_json(manifest_path)
+        if existing.get("fingerprint") == fingerprint:
+            return PrepareResult(target, "up-to-date", existing)
+
+    tables: dict[str, list[pd.DataFrame]] = {view: [] for view in definition.views}
+    run_records = []
+    for run_id, run in enumerate(track(runs, f"preparing {name}", enabled=progress)):
+        views = get_loader(definition).load_run(definition, run, options)
+        record = {
+            "id": run_id,
+            "name": run.name,
+            "label": run.label,
+            "files": {k: str(p.relative_to(source_dir)) for k, p in run.files.items()},
+            "missing": {k: str(p.relative_to(source_dir)) for k, p in run.missing.items()},
+            "views": {},
+        }
+        for view, frame in views.items():
+            frame.insert(0, "label", np.int16(definition.classes.index(run.label)))
+            frame.insert(0, "run", np.int32(run_id))
+            tables[view].append(frame)
+            time = frame["time"].to_numpy()
+            record["views"][view] = {"rows": len(frame), "duration_s": float(time[-1] - time[0])}
+        run_records.append(record)
+
+    view_records = {}
+    with atomic_directory(target) as staging:
+        for view, frames in tables.items():
+            if not frames:
+                raise DataError(f"no run provides view {view!r}", file=source_dir)
+            frame = pd.concat(frames, ignore_index=True)
+            channels = [c for c in frame.columns if c not in ("run", "label", "time")]
+            frame[channels] = frame[channels].astype(np.float32)
+            file_name = f"view-{view}.parquet"
+            frame.to_parquet(staging / file_name, index=False)
+            view_records[view] = {
+                "rate": definition.views[view].rate,
+                "file": file_name,
+                "sha256": sha256_file(staging / file_name),
+                "rows": len(frame),
+                "runs": len(frames),
+                "channels": channels,
+            }
+        manifest = {
+            "dataset": name,
+            "title": definition.title,
+            "surfclass_version": __version__,
+            "created": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+            "source": str(source_dir),
+            "options": options,
+            "fingerprint": fingerprint,
+            "classes": list(definition.classes),
+            "views": view_records,
+            "runs": run_records,
+            "missing_files": [
+                {"run": r["name"], "file": f, "views": [v]} for r in run_records for v, f in r["missing"].items()
+            ],
+            "inputs": inputs,
+        }
+        write_json_atomic(staging / MANIFEST, manifest)
+    return PrepareResult(target, "prepared", manifest)
+
+
+class View:
+    """One prepared view: a table of all runs at one rate, runs stored contiguously."""
+
+    def __init__(self, dataset: PreparedDataset, name: str, frame: pd.DataFrame) -> None:
+        self.dataset = dataset
+        self.name = name
+        self.rate = float(dataset.manifest["views"][name]["rate"])
+        self.frame = frame
+        self.run = frame["run"].to_numpy()
+        self.labels = frame["label"].to_numpy().astype(np.int64)
+        starts = np.flatnonzero(np.r_[True, self.run[1:] != self.run[:-1]])
+        self.run_ids = self.run[starts]
+        #: (runs, 2) array of [start, stop) row ranges, one per run of this view
+        self.run_bounds = np.stack([starts, np.r_[starts[1:], len(self.run)]], axis=1)
+
+    @property
+    def channels(self) -> list[str]:
+        return list(self.dataset.manifest["views"][self.name]["channels"])
+
+    def array(self, columns: list[str] | tuple[str, ...]) -> np.ndarray:
+        """The named channels as one C-contiguous float32 array of shape (rows, len(columns))."""
+        unknown = [c for c in columns if c not in self.channels]
+        if unknown:
+            raise ConfigError(
+                f"view {self.name!r} of {self.dataset.name!r} has no column(s) {', '.join(unknown)}; "
+                f"available: {', '.join(self.channels)}"
+            )
+        return np.ascontiguousarray(self.frame[list(columns)].to_numpy(dtype=np.float32))
+
+    def run_labels(self) -> np.ndarray:
+        """Class code of each run of this view (same order as `run_ids`)."""
+        return self.labels[self.run_bounds[:, 0]]
+
+
+class PreparedDataset:
+    """Read access to a prepared dataset folder."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        manifest_path = self.path / MANIFEST
+        if not manifest_path.is_file():
+            raise ConfigError(f"{self.path} holds no prepared dataset (no {MANIFEST}); run `surfclass prepare` first")
+        self.manifest: dict[str, Any] = read_json(manifest_path)
+        self._views: dict[str, View] = {}
+
+    @classmethod
+    def open(cls, name: str, workdir: str | Path | None = None) -> PreparedDataset:
+        path = prepared_dir(resolve_workdir(workdir), name)
+        if not (path / MANIFEST).is_file():
+            get_dataset(name)  # an unknown name gets the registry's error
+            raise ConfigError(f"dataset {name!r} is not prepared in {path.parent}; run `surfclass prepare {name}`")
+        return cls(path)
+
+    @property
+    def name(self) -> str:
+        return self.manifest["dataset"]
+
+    @cached_property
+    def definition(self) -> DatasetDefinition:
+        return get_dataset(self.name)
+
+    @property
+    def classes(self) -> list[str]:
+        return list(self.manifest["classes"])
+
+    @property
+    def fingerprint(self) -> str:
+        return self.manifest["fingerprint"]
+
+    def view(self, name: str) -> View:
+        if name not in self.manifest["views"]:
+            raise ConfigError(f"dataset {self.name!r} has no view {name!r}; views: {', '.join(self.manifest['views'])}")
+        if name not in self._views:
+            frame = pd.read_parquet(self.path / self.manifest["views"][name]["file"])
+            self._views[name] = View(self, name, frame)
+        return self._views[name]
+
+    def feature_view(self, feature_set: str) -> tuple[View, FeatureSet]:
+        """The view a feature set lives in, with the feature set itself."""
+        spec = self.definition.feature_set(feature_set)
+        return self.view(spec.view), spec
+
+    def run_name(self, run_id: int) -> str:
+        return self.manifest["runs"][run_id]["name"]
+
+
+def dataset_info(prepared: PreparedDataset) -> dict[str, Any]:
+    """Classes, runs, rows and minutes per class and view, and feature sets of a prepared dataset."""
+    manifest = prepared.manifest
+    views = {}
+    for view, record in manifest["views"].items():
+        per_class = {c: {"runs": 0, "rows": 0, "minutes": 0.0} for c in manifest["classes"]}
+        for run in manifest["runs"]:
+            if view in run["views"]:
+                entry = per_class[run["label"]]
+                entry["runs"] += 1
+                entry["rows"] += run["views"][view]["rows"]
+                entry["minutes"] += run["views"][view]["duration_s"] / 60
+        for entry in per_class.values():
+            entry["minutes"] = round(entry["minutes"], 2)
+        views[view] = {"rate": record["rate"], "runs": record["runs"], "rows": record["rows"], "classes": per_class}
+    return {
+        "dataset": manifest["dataset"],
+        "title": manifest["title"],
+        "classes": manifest["classes"],
+        "runs": len(manifest["runs"]),
+        "views": views,
+        "feature_sets": {f.name: {"view": f.view, "columns": list(f.columns)}
+                         for f in prepared.definition.feature_sets.values()},
+        "missing_files": manifest["missing_files"],
+        "prepared": {"path": str(prepared.path), "created": manifest["created"],
+                     "fingerprint": manifest["fingerprint"], "options": manifest["options"]},
+    }

@@ -1,0 +1,1 @@
+"""Energy features and multi-rate alignment."""
