@@ -14,5 +14,6 @@ STDERR = Console(stderr=True)
 
 def track(items: Iterable[T], description: str, total: int | None = None, enabled: bool = True) -> Iterator[T]:
     """Iterate `items` with a progress bar on stderr when `enabled`."""
-    yield from rich_track(items, description=description, total=total, console=STDERR, disable=not enabled,
-                          transient=True)
+    yield from rich_track(
+        items, description=description, total=total, console=STDERR, disable=not enabled, transient=True
+    )

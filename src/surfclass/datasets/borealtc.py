@@ -86,14 +86,16 @@ class BorealTCLoader:
         if method not in ALIGN_METHODS:
             raise DataError(f"unknown IMU alignment {method!r}; expected one of {', '.join(ALIGN_METHODS)}")
         pro_file = run.files["pro"]
-        pro = check_table(read_csv(pro_file, run.name), file=pro_file, run=run.name, columns=PRO_COLUMNS,
-                          time_column="time")
+        pro = check_table(
+            read_csv(pro_file, run.name), file=pro_file, run=run.name, columns=PRO_COLUMNS, time_column="time"
+        )
         tables = {"pro": pd.concat([pro, derive_energy_features(pro, definition)], axis=1)}
         if "imu" not in run.files:
             return tables
         imu_file = run.files["imu"]
-        imu = check_table(read_csv(imu_file, run.name), file=imu_file, run=run.name, columns=IMU_COLUMNS,
-                          time_column="time")
+        imu = check_table(
+            read_csv(imu_file, run.name), file=imu_file, run=run.name, columns=IMU_COLUMNS, time_column="time"
+        )
         pro_time = pro["time"].to_numpy()
         # Keep IMU rows covered by the motor stream: up to one motor period after its last sample.
         horizon = pro_time[-1] + 1.0 / definition.views["pro"].rate

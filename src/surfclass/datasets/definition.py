@@ -59,8 +59,7 @@ class DatasetDefinition:
     def feature_set(self, name: str) -> FeatureSet:
         if name not in self.feature_sets:
             raise ConfigError(
-                f"dataset {self.name!r} has no feature set {name!r}; "
-                f"known: {', '.join(self.feature_sets)}"
+                f"dataset {self.name!r} has no feature set {name!r}; known: {', '.join(self.feature_sets)}"
             )
         return self.feature_sets[name]
 

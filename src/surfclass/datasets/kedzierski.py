@@ -88,8 +88,11 @@ class KedzierskiExportLoader:
             candidates = [source / "csv" / f"{name}.csv.gz", source / "csv" / f"{name}.csv"]
             found = next((p for p in candidates if p.is_file()), None)
             if found is None:
-                raise DataError(f"run file is missing (looked for {candidates[0].name} and {candidates[1].name})",
-                                file=candidates[0], run=name)
+                raise DataError(
+                    f"run file is missing (looked for {candidates[0].name} and {candidates[1].name})",
+                    file=candidates[0],
+                    run=name,
+                )
             runs.append(RunSource(name=name, label=label, files={"imu": found}))
         if not runs:
             raise DataError(f"no {kinematics} runs listed", file=labels_file)
@@ -106,8 +109,14 @@ class KedzierskiExportLoader:
         }
         path = run.files["imu"]
         raw_columns = [c for source_columns, _ in streams.values() for c in source_columns]
-        table = check_table(read_csv(path, run.name), file=path, run=run.name, columns=raw_columns,
-                            time_column="Time", repeated_times=True)
+        table = check_table(
+            read_csv(path, run.name),
+            file=path,
+            run=run.name,
+            columns=raw_columns,
+            time_column="Time",
+            repeated_times=True,
+        )
         time = table["Time"].to_numpy() - table["Time"].iloc[0]
         rate = definition.views["imu"].rate
         grid_time = uniform_grid(time[-1], rate)

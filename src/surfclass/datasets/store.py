@@ -235,9 +235,14 @@ def dataset_info(prepared: PreparedDataset) -> dict[str, Any]:
         "classes": manifest["classes"],
         "runs": len(manifest["runs"]),
         "views": views,
-        "feature_sets": {f.name: {"view": f.view, "columns": list(f.columns)}
-                         for f in prepared.definition.feature_sets.values()},
+        "feature_sets": {
+            f.name: {"view": f.view, "columns": list(f.columns)} for f in prepared.definition.feature_sets.values()
+        },
         "missing_files": manifest["missing_files"],
-        "prepared": {"path": str(prepared.path), "created": manifest["created"],
-                     "fingerprint": manifest["fingerprint"], "options": manifest["options"]},
+        "prepared": {
+            "path": str(prepared.path),
+            "created": manifest["created"],
+            "fingerprint": manifest["fingerprint"],
+            "options": manifest["options"],
+        },
     }
