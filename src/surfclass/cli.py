@@ -1,0 +1,265 @@
+"""Command line interface: a thin layer over the library API."""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+from collections.abc import Callable
+from functools import wraps
+from pathlib import Path
+from typing import Annotated, Any, TypeVar
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from surfclass.datasets import list_datasets
+from surfclass.datasets.store import PreparedDataset, dataset_info, prepare
+from surfclass.errors import SurfclassError
+from surfclass.splits import PROTOCOLS, SplitConfig, get_split, split_path
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help="Surface classification from energy signals.")
+bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks that print figures.")
+app.add_typer(bench_app, name="bench")
+console = Console()
+F = TypeVar("F", bound=Callable[..., Any])
+
+JsonOption = Annotated[bool, typer.Option("--json", help="Machine-readable output on stdout.")]
+WorkdirOption = Annotated[
+    Path | None, typer.Option(help="Work directory (default: $SURFCLASS_WORKDIR or ./surfclass-work).")
+]
+
+
+def reports_errors(command: F) -> F:
+    """Turn library errors into one clear line on stderr and exit code 2, without a traceback."""
+
+    @wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return command(*args, **kwargs)
+        except SurfclassError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            raise typer.Exit(2) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def print_json(obj: Any) -> None:
+    print(json.dumps(obj, indent=2))
+
+
+@app.command("datasets")
+@reports_errors
+def datasets_command(as_json: JsonOption = False) -> None:
+    """List the registered datasets with their classes, views and feature sets."""
+    definitions = list_datasets()
+    if as_json:
+        print_json([d.to_dict() for d in definitions])
+        return
+    table = Table("dataset", "classes", "views", "feature sets", "source folder", title="registered datasets")
+    for d in definitions:
+        views = ", ".join(f"{v.name} ({v.rate:g} Hz)" for v in d.views.values())
+        table.add_row(d.name, str(len(d.classes)), views, ", ".join(d.feature_sets), d.folder)
+    console.print(table)
+
+
+@app.command("prepare")
+@reports_errors
+def prepare_command(
+    dataset: Annotated[str, typer.Argument(help="Registered dataset name (see `surfclass datasets`).")],
+    source: Annotated[Path | None, typer.Option(help="Source folder (default: $SURFCLASS_DATA/<folder>).")] = None,
+    workdir: WorkdirOption = None,
+    imu_alignment: Annotated[
+        str | None, typer.Option(help="BorealTC: how motor data is put on the IMU clock: hold or spline.")
+    ] = None,
+    force: Annotated[bool, typer.Option(help="Rebuild even when inputs are unchanged.")] = False,
+    as_json: JsonOption = False,
+) -> None:
+    """Validate a dataset's files and write its views (Parquet) and manifest to the work directory."""
+    options = {"imu_alignment": imu_alignment} if imu_alignment else None
+    result = prepare(dataset, source=source, workdir=workdir, options=options, progress=not as_json, force=force)
+    summary = {
+        "dataset": dataset,
+        "status": result.status,
+        "path": str(result.path),
+        "runs": len(result.manifest["runs"]),
+        "views": {v: {"runs": r["runs"], "rows": r["rows"]} for v, r in result.manifest["views"].items()},
+        "missing_files": result.manifest["missing_files"],
+    }
+    if as_json:
+        print_json(summary)
+        return
+    console.print(f"{dataset}: {result.status} in {result.path}")
+    for view, record in summary["views"].items():
+        console.print(f"  view {view}: {record['runs']} runs, {record['rows']} rows")
+    for missing in summary["missing_files"]:
+        console.print(f"  missing: {missing['file']} (run {missing['run']} left out of view(s) {missing['views']})")
+
+
+@app.command("info")
+@reports_errors
+def info_command(
+    dataset: Annotated[str, typer.Argument(help="A prepared dataset.")],
+    workdir: WorkdirOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Classes, runs, rows and minutes per class and view, and feature sets of a prepared dataset."""
+    info = dataset_info(PreparedDataset.open(dataset, workdir))
+    if as_json:
+        print_json(info)
+        return
+    console.print(f"[bold]{info['dataset']}[/bold] — {info['title']}")
+    console.print(f"{len(info['classes'])} classes, {info['runs']} runs; prepared {info['prepared']['created']}")
+    for view, record in info["views"].items():
+        table = Table("class", "runs", "rows", "minutes", title=f"view {view} ({record['rate']:g} Hz)")
+        for name, entry in record["classes"].items():
+            table.add_row(name, str(entry["runs"]), str(entry["rows"]), f"{entry['minutes']:.1f}")
+        table.add_row(
+            "[bold]total",
+            str(record["runs"]),
+            str(record["rows"]),
+            f"{sum(e['minutes'] for e in record['classes'].values()):.1f}",
+        )
+        console.print(table)
+    table = Table("feature set", "view", "columns", title="feature sets")
+    for name, spec in info["feature_sets"].items():
+        table.add_row(name, spec["view"], " ".join(spec["columns"]))
+    console.print(table)
+    for missing in info["missing_files"]:
+        console.print(f"missing: {missing['file']} (left out of view(s) {', '.join(missing['views'])})")
+
+
+@app.command("split")
+@reports_errors
+def split_command(
+    dataset: Annotated[str, typer.Argument(help="A prepared dataset.")],
+    view: Annotated[str | None, typer.Option(help="View to split (default: the view of --features).")] = None,
+    features: Annotated[str | None, typer.Option(help="Feature set whose view is split.")] = None,
+    protocol: Annotated[str, typer.Option(help=f"One of: {', '.join(PROTOCOLS)}.")] = "paper",
+    chunk_seconds: Annotated[float, typer.Option(help="Chunk duration (paper protocol).")] = 10.0,
+    test_fraction: float = 0.2,
+    val_fraction: Annotated[float, typer.Option(help="Validation share of the non-test part.")] = 0.2,
+    proxy_fraction: Annotated[float, typer.Option(help="Tuning proxy share of the non-test part (paper).")] = 0.4,
+    gap_seconds: Annotated[float, typer.Option(help="Guard gap between chunks of different subsets.")] = 0.0,
+    seed: int = 69,
+    workdir: WorkdirOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Make (or load) a split and save it with the prepared data; print chunks and rows per subset."""
+    prepared = PreparedDataset.open(dataset, workdir)
+    if view is None:
+        view = prepared.feature_view(features)[0].name if features else next(iter(prepared.manifest["views"]))
+    config = SplitConfig(
+        protocol=protocol,
+        chunk_seconds=chunk_seconds,
+        test_fraction=test_fraction,
+        val_fraction=val_fraction,
+        proxy_fraction=proxy_fraction,
+        gap_seconds=gap_seconds,
+        seed=seed,
+    )
+    split = get_split(prepared, view, config)
+    summary = split.summary(prepared.classes)
+    if as_json:
+        print_json(
+            {
+                "path": str(split_path(prepared, split)),
+                "key": split.key,
+                "view": view,
+                "config": split.to_dict()["config"],
+                "subsets": summary,
+            }
+        )
+        return
+    console.print(f"split {split.key} of {dataset}/{view} saved in {split_path(prepared, split)}")
+    table = Table("subset", *prepared.classes, title=f"{protocol} protocol: chunks (rows) per class")
+    for role, per_class in summary.items():
+        table.add_row(role, *(f"{e['chunks']} ({e['rows']})" for e in per_class.values()))
+    console.print(table)
+
+
+@bench_app.command("windows")
+@reports_errors
+def bench_windows_command(
+    dataset: str = "borealtc",
+    features: str = "set_6",
+    seq_len: int = 80,
+    chunk_seconds: Annotated[list[float] | None, typer.Option(help="Chunk durations (repeatable).")] = None,
+    batch_size: int = 1024,
+    workdir: WorkdirOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Time and peak memory of building and iterating all training windows vs a naive loop."""
+    from surfclass.bench.windows import bench_windows
+
+    rows = bench_windows(
+        PreparedDataset.open(dataset, workdir), features, seq_len, tuple(chunk_seconds or (1.0, 10.0)), batch_size
+    )
+    if as_json:
+        print_json(rows)
+        return
+    table = Table(
+        "chunk s",
+        "windows",
+        "build ms",
+        "naive build ms",
+        "build+iter s",
+        "naive s",
+        "peak MB",
+        "naive peak MB",
+        "× build",
+        "× total",
+        "× memory",
+        title=f"{dataset} {features} L={seq_len} batch={batch_size}: windows vs naive loop",
+    )
+    for r in rows:
+        table.add_row(
+            f"{r['chunk_seconds']:g}",
+            str(r["train_windows"]),
+            f"{1e3 * r['build_s']:.2f}",
+            f"{1e3 * r['naive_build_s']:.0f}",
+            f"{r['build_and_iterate_s']:.3f}",
+            f"{r['naive_build_and_iterate_s']:.3f}",
+            f"{r['build_and_iterate_peak_mb']:.1f}",
+            f"{r['naive_build_and_iterate_peak_mb']:.0f}",
+            f"{r['speedup_build']:.0f}",
+            f"{r['speedup_build_and_iterate']:.1f}",
+            f"{r['memory_ratio_build_and_iterate']:.0f}",
+        )
+    console.print(table)
+
+
+@bench_app.command("prepare")
+@reports_errors
+def bench_prepare_command(
+    datasets: Annotated[list[str], typer.Argument(help="Datasets to prepare from scratch.")],
+    source_root: Annotated[Path | None, typer.Option(help="Folder holding the datasets' folders.")] = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Wall time of `prepare` from scratch (temporary work directory) and of the unchanged re-run."""
+    from surfclass.bench.windows import bench_prepare
+    from surfclass.datasets import get_dataset
+
+    rows = []
+    with tempfile.TemporaryDirectory() as workdir:
+        for name in datasets:
+            source = source_root / get_dataset(name).folder if source_root else None
+            rows.append(bench_prepare(name, source, workdir))
+    if as_json:
+        print_json(rows)
+        return
+    table = Table("dataset", "runs", "rows", "prepare s", "unchanged re-run s", title="prepare")
+    for r in rows:
+        table.add_row(
+            r["dataset"],
+            str(r["runs"]),
+            ", ".join(f"{v} {n}" for v, n in r["rows"].items()),
+            f"{r['prepare_s']:.1f}",
+            f"{r['rerun_unchanged_s']:.2f}",
+        )
+    console.print(table)
+
+
+def main() -> None:
+    app()

@@ -1,0 +1,250 @@
+"""Leakage-aware splits of a prepared view into train / validation / test (and a tuning proxy).
+
+Protocols
+- ``paper``: every run is cut into contiguous chunks of ``chunk_seconds``; chunks are assigned
+  to test (``test_fraction``), then validation (``val_fraction`` of the rest) and train, stratified
+  by class with a seeded shuffle. The tuning proxy is a stratified ``proxy_fraction`` of the
+  non-test chunks, itself split into proxy_train / proxy_val (``proxy_val_fraction``).
+- ``runs``: whole runs go to test, validation and train, stratified by class; no run is shared.
+  The tuning proxy is the train / validation split itself.
+
+Windows are built inside chunks only, so no window crosses a chunk boundary. An optional guard
+gap drops the first ``gap_seconds`` of a chunk whose predecessor in the same run belongs to
+another subset, so data of different subsets is at least that far apart in time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from sklearn.model_selection import train_test_split
+
+from surfclass.datasets.store import PreparedDataset, View
+from surfclass.errors import ConfigError, DataError
+from surfclass.io import read_json, sha256_json, write_json_atomic
+
+PROTOCOLS = ("paper", "runs")
+ROLES = ("train", "val", "test", "proxy_train", "proxy_val")
+
+
+@dataclass(frozen=True)
+class SplitConfig:
+    """Parameters of a split; identical configs on identical data give identical splits."""
+
+    protocol: str = "paper"
+    chunk_seconds: float = 10.0
+    test_fraction: float = 0.2
+    val_fraction: float = 0.2
+    proxy_fraction: float = 0.4
+    proxy_val_fraction: float = 0.2
+    gap_seconds: float = 0.0
+    seed: int = 69
+
+    def __post_init__(self) -> None:
+        if self.protocol not in PROTOCOLS:
+            raise ConfigError(f"unknown protocol {self.protocol!r}; expected one of {', '.join(PROTOCOLS)}")
+        if self.chunk_seconds <= 0:
+            raise ConfigError(f"chunk_seconds must be > 0, got {self.chunk_seconds}")
+        for name in ("test_fraction", "val_fraction", "proxy_val_fraction"):
+            value = getattr(self, name)
+            if not 0 < value < 1:
+                raise ConfigError(f"{name} must be between 0 and 1 (exclusive), got {value}")
+        if not 0 < self.proxy_fraction <= 1:
+            raise ConfigError(f"proxy_fraction must be in (0, 1], got {self.proxy_fraction}")
+        if self.gap_seconds < 0:
+            raise ConfigError(f"gap_seconds must be >= 0, got {self.gap_seconds}")
+
+
+@dataclass
+class Split:
+    """A split of one view: a table of chunks (row ranges) with their subset and proxy role."""
+
+    dataset: str
+    view: str
+    rate: float
+    data_fingerprint: str
+    config: SplitConfig
+    #: columns run, chunk, start, stop, label, subset ("train"/"val"/"test"), proxy ("proxy_train"/"proxy_val"/"")
+    chunks: pd.DataFrame = field(repr=False)
+
+    @property
+    def key(self) -> str:
+        """Short content key of the split's inputs (data, view, config)."""
+        return sha256_json({"data": self.data_fingerprint, "view": self.view, "config": asdict(self.config)})[:12]
+
+    @property
+    def gap_rows(self) -> int:
+        return round(self.config.gap_seconds * self.rate)
+
+    def segments(self, role: str) -> np.ndarray:
+        """Row ranges [start, stop) of one role, guard gaps applied, as an (n, 2) int64 array."""
+        if role not in ROLES:
+            raise ConfigError(f"unknown split role {role!r}; expected one of {', '.join(ROLES)}")
+        column = "proxy" if role.startswith("proxy") else "subset"
+        assignment = self.chunks[column].to_numpy()
+        start = self.chunks["start"].to_numpy().copy()
+        stop = self.chunks["stop"].to_numpy()
+        if self.gap_rows:
+            run = self.chunks["run"].to_numpy()
+            previous_differs = np.zeros(len(start), dtype=bool)
+            previous_differs[1:] = (run[1:] == run[:-1]) & (assignment[1:] != assignment[:-1]) & (assignment[:-1] != "")
+            start[previous_differs] = np.minimum(start[previous_differs] + self.gap_rows, stop[previous_differs])
+        keep = (assignment == role) & (stop > start)
+        return np.stack([start[keep], stop[keep]], axis=1).astype(np.int64)
+
+    def rows(self, role: str) -> np.ndarray:
+        """Indices of the view rows that belong to a role."""
+        segments = self.segments(role)
+        if len(segments) == 0:
+            return np.empty(0, dtype=np.int64)
+        return np.concatenate([np.arange(a, b) for a, b in segments])
+
+    def summary(self, classes: list[str]) -> dict[str, dict[str, dict[str, int]]]:
+        """Chunks and rows per role and class."""
+        out: dict[str, dict[str, dict[str, int]]] = {}
+        chunk_labels = self.chunks["label"].to_numpy()
+        starts = self.chunks["start"].to_numpy()
+        for role in ROLES:
+            segments = self.segments(role)
+            labels = chunk_labels[np.searchsorted(starts, segments[:, 0], side="right") - 1]
+            lengths = segments[:, 1] - segments[:, 0]
+            out[role] = {
+                c: {"chunks": int((labels == k).sum()), "rows": int(lengths[labels == k].sum())}
+                for k, c in enumerate(classes)
+            }
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "dataset": self.dataset,
+            "view": self.view,
+            "rate": self.rate,
+            "data_fingerprint": self.data_fingerprint,
+            "config": asdict(self.config),
+            "chunks": {c: self.chunks[c].tolist() for c in self.chunks.columns},
+        }
+
+    @classmethod
+    def from_dict(cls, raw: dict[str, Any]) -> Split:
+        return cls(
+            dataset=raw["dataset"],
+            view=raw["view"],
+            rate=float(raw["rate"]),
+            data_fingerprint=raw["data_fingerprint"],
+            config=SplitConfig(**raw["config"]),
+            chunks=pd.DataFrame(raw["chunks"]),
+        )
+
+
+def cut_chunks(view: View, chunk_rows: int | None) -> pd.DataFrame:
+    """Cut every run of a view into contiguous chunks of `chunk_rows` rows (None: one chunk per run)."""
+    parts = []
+    labels = view.run_labels()
+    for (start, stop), run, label in zip(view.run_bounds, view.run_ids, labels, strict=True):
+        step = (stop - start) if chunk_rows is None else chunk_rows
+        starts = np.arange(start, stop, step)
+        parts.append(
+            pd.DataFrame(
+                {
+                    "run": run,
+                    "chunk": np.arange(len(starts)),
+                    "start": starts,
+                    "stop": np.minimum(starts + step, stop),
+                    "label": label,
+                }
+            )
+        )
+    return pd.concat(parts, ignore_index=True)
+
+
+def stratified_pick(
+    items: np.ndarray, labels: np.ndarray, fraction: float, seed: int, *, what: str, classes: list[str], view: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Split `items` into (rest, picked) with `fraction` picked, stratified by `labels`."""
+    counts = np.bincount(labels, minlength=len(classes))
+    for code, count in enumerate(counts):
+        if 0 < count < 2:
+            raise DataError(
+                f"class {classes[code]!r} has only {count} {what} in view {view!r}; a stratified split needs "
+                f"at least 2 per class (use shorter chunks, or another protocol)"
+            )
+    try:
+        rest, picked = train_test_split(items, test_size=fraction, stratify=labels, random_state=seed)
+    except ValueError as exc:
+        present = {classes[k]: int(n) for k, n in enumerate(counts) if n}
+        raise DataError(
+            f"cannot split {len(items)} {what} of view {view!r} stratified with fraction {fraction}: {exc} "
+            f"(per class: {present})"
+        ) from None
+    return np.sort(rest), np.sort(picked)
+
+
+def make_split(prepared: PreparedDataset, view_name: str, config: SplitConfig) -> Split:
+    """Compute a split of one view of a prepared dataset."""
+    view = prepared.view(view_name)
+    classes = prepared.classes
+    common = {"classes": classes, "view": view_name}
+    if config.protocol == "paper":
+        chunk_rows = round(config.chunk_seconds * view.rate)
+        if chunk_rows < 1:
+            raise ConfigError(f"chunk_seconds {config.chunk_seconds} is shorter than one row at {view.rate:g} Hz")
+        chunks = cut_chunks(view, chunk_rows)
+        units, unit_labels, what = np.arange(len(chunks)), chunks["label"].to_numpy(), "chunks"
+    else:
+        chunks = cut_chunks(view, None)
+        units, unit_labels, what = chunks["run"].to_numpy(), chunks["label"].to_numpy(), "runs"
+    label_of = dict(zip(units, unit_labels, strict=True))
+
+    def pick(items: np.ndarray, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+        labels = np.array([label_of[i] for i in items], dtype=np.int64)
+        return stratified_pick(items, labels, fraction, config.seed, what=what, **common)
+
+    development, test = pick(units, config.test_fraction)
+    train, val = pick(development, config.val_fraction)
+    if config.protocol == "paper":
+        proxy = development if config.proxy_fraction >= 1 else pick(development, 1 - config.proxy_fraction)[1]
+        proxy_train, proxy_val = pick(proxy, config.proxy_val_fraction)
+    else:
+        proxy_train, proxy_val = train, val
+
+    key = units if config.protocol == "paper" else chunks["run"].to_numpy()
+    subset = np.full(len(chunks), "", dtype=object)
+    for name, members in (("train", train), ("val", val), ("test", test)):
+        subset[np.isin(key, members)] = name
+    proxy_role = np.full(len(chunks), "", dtype=object)
+    for name, members in (("proxy_train", proxy_train), ("proxy_val", proxy_val)):
+        proxy_role[np.isin(key, members)] = name
+    chunks["subset"] = subset.astype(str)
+    chunks["proxy"] = proxy_role.astype(str)
+    return Split(
+        dataset=prepared.name,
+        view=view_name,
+        rate=view.rate,
+        data_fingerprint=prepared.fingerprint,
+        config=config,
+        chunks=chunks,
+    )
+
+
+def split_path(prepared: PreparedDataset, split: Split) -> Path:
+    return prepared.path / "splits" / split.view / f"{split.config.protocol}-{split.key}.json"
+
+
+def get_split(prepared: PreparedDataset, view_name: str, config: SplitConfig, save: bool = True) -> Split:
+    """The split for (view, config): loaded from the prepared folder when saved there, else made and saved.
+
+    Every model of a comparison therefore trains and tests on the very same chunks.
+    """
+    split = make_split(prepared, view_name, config)
+    path = split_path(prepared, split)
+    if path.is_file():
+        saved = Split.from_dict(read_json(path))
+        if saved.chunks.equals(split.chunks):
+            return saved
+    if save:
+        write_json_atomic(path, split.to_dict())
+    return split

@@ -1,0 +1,80 @@
+"""Windows over one contiguous array: rows [s, s+L) inside one segment, labelled by their last row.
+
+A `WindowSet` stores only the start row of each window. Batches are gathered on demand from the
+shared (rows, channels) array, so the memory of all windows is never allocated.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from surfclass.errors import ConfigError
+
+
+def window_starts(segments: np.ndarray, seq_len: int, stride: int = 1) -> np.ndarray:
+    """Start rows of all windows of length `seq_len` with `stride` inside each [start, stop) segment.
+
+    A segment shorter than `seq_len` yields no window; a segment of n rows yields
+    (n − seq_len) // stride + 1 windows, the first starting at the segment start.
+    """
+    if seq_len < 1 or stride < 1:
+        raise ConfigError(f"seq_len and stride must be >= 1, got seq_len={seq_len}, stride={stride}")
+    segments = np.asarray(segments, dtype=np.int64).reshape(-1, 2)
+    lengths = segments[:, 1] - segments[:, 0]
+    counts = np.where(lengths >= seq_len, (lengths - seq_len) // stride + 1, 0)
+    total = int(counts.sum())
+    first = np.repeat(segments[:, 0], counts)
+    offset_in_segment = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    return first + offset_in_segment * stride
+
+
+class WindowSet:
+    """All windows of one role (e.g. train) over a shared data array.
+
+    `data` is (rows, channels) float32; `labels` holds one class code per row. Window i covers
+    rows [starts[i], starts[i] + seq_len) and is labelled by its last row.
+    """
+
+    def __init__(
+        self, data: np.ndarray, labels: np.ndarray, segments: np.ndarray, seq_len: int, stride: int = 1
+    ) -> None:
+        if data.ndim != 2:
+            raise ConfigError(f"data must be (rows, channels), got shape {data.shape}")
+        if len(labels) != len(data):
+            raise ConfigError(f"labels ({len(labels)}) and data ({len(data)}) differ in length")
+        self.data = np.ascontiguousarray(data)
+        self.seq_len = int(seq_len)
+        self.stride = int(stride)
+        self.starts = window_starts(segments, self.seq_len, self.stride)
+        self.labels = np.asarray(labels)[self.starts + self.seq_len - 1].astype(np.int64)
+        self._offsets = np.arange(self.seq_len, dtype=np.int64)
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+    @property
+    def num_channels(self) -> int:
+        return self.data.shape[1]
+
+    def window(self, index: int) -> np.ndarray:
+        """One window as a (seq_len, channels) view of the data (no copy)."""
+        start = self.starts[index]
+        return self.data[start : start + self.seq_len]
+
+    def gather(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Windows `indices` as a (batch, seq_len, channels) array and their labels."""
+        rows = self.starts[indices][:, None] + self._offsets
+        return self.data[rows], self.labels[indices]
+
+    def batches(
+        self, batch_size: int, shuffle: bool = False, seed: int | None = None, drop_last: bool = False
+    ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """Iterate (x, y) batches; with `shuffle`, in a seeded random order."""
+        if batch_size < 1:
+            raise ConfigError(f"batch_size must be >= 1, got {batch_size}")
+        order = np.random.default_rng(seed).permutation(len(self)) if shuffle else np.arange(len(self))
+        stop = len(order) - (len(order) % batch_size if drop_last else 0)
+        for begin in range(0, stop, batch_size):
+            yield self.gather(order[begin : begin + batch_size])
