@@ -93,7 +93,8 @@ def check_table(
             raise DataError(f"contains {kind}", file=file, run=run, column=column, row=row)
         out[column] = values
     time = out[time_column]
-    step = np.diff(time)
+    with np.errstate(over="ignore"):
+        step = np.diff(time)
     backwards = step < 0 if repeated_times else step <= 0
     if backwards.any():
         row = int(np.flatnonzero(backwards)[0]) + 1

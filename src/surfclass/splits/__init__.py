@@ -150,11 +150,11 @@ def cut_chunks(view: View, chunk_rows: int | None) -> pd.DataFrame:
         parts.append(
             pd.DataFrame(
                 {
-                    "run": run,
+                    "run": np.int64(run),
                     "chunk": np.arange(len(starts)),
                     "start": starts,
                     "stop": np.minimum(starts + step, stop),
-                    "label": label,
+                    "label": np.int64(label),
                 }
             )
         )
@@ -206,7 +206,7 @@ def make_split(prepared: PreparedDataset, view_name: str, config: SplitConfig) -
     development, test = pick(units, config.test_fraction)
     train, val = pick(development, config.val_fraction)
     if config.protocol == "paper":
-        proxy = development if config.proxy_fraction >= 1 else pick(development, 1 - config.proxy_fraction)[1]
+        proxy = development if config.proxy_fraction >= 1 else pick(development, config.proxy_fraction)[1]
         proxy_train, proxy_val = pick(proxy, config.proxy_val_fraction)
     else:
         proxy_train, proxy_val = train, val

@@ -1,0 +1,118 @@
+"""Splits: partition, stratification, determinism, the runs protocol, guard gaps, scaling, errors."""
+
+import numpy as np
+import pytest
+
+from surfclass.datasets.store import PreparedDataset, prepare
+from surfclass.errors import ConfigError, DataError
+from surfclass.splits import ROLES, Split, SplitConfig, get_split, make_split, split_path
+from surfclass.splits.scaling import fit_scaler, scale, scaler_from_dict, scaler_to_dict
+from tests.datasets.borealtc_fixtures import write_borealtc_fixture
+
+
+def test_paper_chunks_partition_every_row_once(borealtc):
+    split = make_split(borealtc, "imu", SplitConfig(chunk_seconds=1.0))
+    view = borealtc.view("imu")
+    counts = np.zeros(len(view.frame), dtype=int)
+    for role in ("train", "val", "test"):
+        counts[split.rows(role)] += 1
+    assert (counts == 1).all()
+    # chunks never cross a run and are 100 rows (1 s at 100 Hz) except the last of each run
+    chunks = split.chunks
+    assert (view.run[chunks["start"]] == view.run[chunks["stop"] - 1]).all()
+    lengths = chunks["stop"] - chunks["start"]
+    last = chunks.groupby("run")["chunk"].transform("max") == chunks["chunk"]
+    assert (lengths[~last] == 100).all() and (lengths[last] <= 100).all()
+
+
+def test_paper_split_is_stratified_and_seeded(borealtc):
+    config = SplitConfig(chunk_seconds=10.0, seed=3)
+    split = make_split(borealtc, "pro", config)
+    chunks = split.chunks
+    for label, group in chunks.groupby("label"):
+        share = (group["subset"] == "test").mean()
+        assert share == pytest.approx(0.2, abs=0.03), label
+    again = make_split(borealtc, "pro", config)
+    assert again.chunks.equals(split.chunks)
+    other = make_split(borealtc, "pro", SplitConfig(chunk_seconds=10.0, seed=4))
+    assert not other.chunks["subset"].equals(split.chunks["subset"])
+
+
+def test_proxy_is_drawn_from_non_test_chunks(borealtc):
+    split = make_split(borealtc, "imu", SplitConfig(chunk_seconds=10.0, proxy_fraction=0.4))
+    chunks = split.chunks
+    proxy = chunks[chunks["proxy"] != ""]
+    assert (proxy["subset"] != "test").all()
+    assert len(proxy) / (chunks["subset"] != "test").sum() == pytest.approx(0.4, abs=0.01)
+    assert (proxy["proxy"] == "proxy_val").mean() == pytest.approx(0.2, abs=0.02)
+
+
+def test_runs_protocol_shares_no_run(borealtc):
+    split = make_split(borealtc, "imu", SplitConfig(protocol="runs"))
+    view = borealtc.view("imu")
+    runs = {role: set(view.run[split.rows(role)]) for role in ("train", "val", "test")}
+    assert not runs["train"] & runs["test"] and not runs["train"] & runs["val"] and not runs["val"] & runs["test"]
+    assert set().union(*runs.values()) == set(view.run_ids)
+    test_labels = {borealtc.manifest["runs"][r]["label"] for r in runs["test"]}
+    assert test_labels == set(borealtc.classes)  # every class is tested
+    np.testing.assert_array_equal(split.segments("proxy_train"), split.segments("train"))
+
+
+def test_guard_gap_separates_subsets(borealtc):
+    split = make_split(borealtc, "imu", SplitConfig(chunk_seconds=10.0, gap_seconds=2.0))
+    assert split.gap_rows == 200
+    view = borealtc.view("imu")
+    role_of = np.full(len(view.frame), "", dtype=object)
+    for role in ("train", "val", "test"):
+        role_of[split.rows(role)] = role
+    chunks = split.chunks
+    for (_, a), (_, b) in zip(chunks.iloc[:-1].iterrows(), chunks.iloc[1:].iterrows(), strict=True):
+        if a["run"] == b["run"] and a["subset"] != b["subset"]:
+            assert (role_of[b["start"] : min(b["start"] + 200, b["stop"])] == "").all()
+            assert b["stop"] - b["start"] <= 200 or role_of[b["start"] + 200] == b["subset"]
+            assert role_of[a["stop"] - 1] == a["subset"]
+    no_gap = make_split(borealtc, "imu", SplitConfig(chunk_seconds=10.0))
+    assert len(split.rows("train")) < len(no_gap.rows("train"))
+
+
+def test_scaler_is_fitted_on_training_rows_only(borealtc):
+    view, spec = borealtc.feature_view("set_2")
+    split = make_split(borealtc, "pro", SplitConfig())
+    data = view.array(spec.columns)
+    train = split.rows("train")
+    scaler = fit_scaler(data, train)
+    np.testing.assert_allclose(scaler.mean_, data[train].astype(np.float64).mean(axis=0), rtol=1e-9)
+    assert not np.allclose(scaler.mean_, data.astype(np.float64).mean(axis=0), rtol=1e-4)
+    scaled = scale(scaler, data)
+    assert scaled.dtype == np.float32 and scaled.flags.c_contiguous
+    np.testing.assert_allclose(scaled[train].mean(axis=0), 0, atol=1e-4)
+    restored = scaler_from_dict(scaler_to_dict(scaler, spec.columns))
+    np.testing.assert_allclose(scale(restored, data), scaled)
+
+
+def test_saved_split_is_reused(borealtc):
+    config = SplitConfig(chunk_seconds=5.0, seed=11)
+    first = get_split(borealtc, "pro", config)
+    path = split_path(borealtc, first)
+    assert path.is_file()
+    stamp = path.stat().st_mtime_ns
+    second = get_split(borealtc, "pro", config)
+    assert second.chunks.equals(first.chunks) and path.stat().st_mtime_ns == stamp
+    assert Split.from_dict(first.to_dict()).key == first.key
+
+
+def test_too_few_chunks_for_a_stratified_split(tmp_path):
+    source = write_borealtc_fixture(tmp_path / "src", runs_per_class=1, seconds=4)
+    prepared = PreparedDataset(prepare("borealtc", source=source, workdir=tmp_path / "w", progress=False).path)
+    with pytest.raises(DataError, match="class 'asphalt' has only 1 runs in view 'pro'; a stratified split needs"):
+        make_split(prepared, "pro", SplitConfig(protocol="runs"))
+    with pytest.raises(DataError, match="class 'asphalt' has only 1 chunks in view 'imu'"):
+        make_split(prepared, "imu", SplitConfig(chunk_seconds=10.0))
+
+
+def test_bad_config_and_role():
+    with pytest.raises(ConfigError, match="unknown protocol 'kfold'"):
+        SplitConfig(protocol="kfold")
+    with pytest.raises(ConfigError, match="test_fraction must be between 0 and 1"):
+        SplitConfig(test_fraction=1.5)
+    assert "proxy_val" in ROLES
