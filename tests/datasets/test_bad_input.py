@@ -130,8 +130,9 @@ finite = st.floats(allow_nan=True, allow_infinity=True, width=64)
 )
 def test_check_table_accepts_only_clean_frames(frame, repeated_times):
     try:
-        out = check_table(frame, file="f.csv", run="r", columns=["a", "b"], time_column="time",
-                          repeated_times=repeated_times)
+        out = check_table(
+            frame, file="f.csv", run="r", columns=["a", "b"], time_column="time", repeated_times=repeated_times
+        )
     except DataError as exc:
         assert str(exc).startswith("file f.csv, run 'r'")
         values = frame.to_numpy(dtype=np.float64)

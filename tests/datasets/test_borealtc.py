@@ -24,8 +24,9 @@ def test_counts_match_the_paper_and_the_known_gaps(borealtc):
         "ICE/imu_01.csv",
     }
     minutes = {c: e["minutes"] for c, e in info["views"]["pro"]["classes"].items()}
-    assert minutes == pytest.approx({"asphalt": 9.5, "flooring": 35.8, "ice": 38.3, "sandy_loam": 11.2, "snow": 24.7},
-                                    abs=0.06)
+    assert minutes == pytest.approx(
+        {"asphalt": 9.5, "flooring": 35.8, "ice": 38.3, "sandy_loam": 11.2, "snow": 24.7}, abs=0.06
+    )
     assert not any(r["name"].startswith("MIXED") for r in borealtc.manifest["runs"])
 
 
@@ -91,9 +92,9 @@ def test_rerun_is_a_no_op_and_changed_input_is_detected(tmp_path):
     changed = prepare("borealtc", source=source, workdir=tmp_path / "work", progress=False)
     assert changed.status == "prepared"
     assert changed.manifest["fingerprint"] != first.manifest["fingerprint"]
-    assert changed.manifest["inputs"]["SNOW/pro_01.csv"]["sha256"] != first.manifest["inputs"]["SNOW/pro_01.csv"][
-        "sha256"
-    ]
+    assert (
+        changed.manifest["inputs"]["SNOW/pro_01.csv"]["sha256"] != first.manifest["inputs"]["SNOW/pro_01.csv"]["sha256"]
+    )
 
 
 def test_missing_imu_file_leaves_run_out_of_imu_view_only(tmp_path):
@@ -109,8 +110,9 @@ def test_missing_imu_file_leaves_run_out_of_imu_view_only(tmp_path):
 def test_spline_alignment_option(tmp_path):
     source = write_borealtc_fixture(tmp_path / "src", runs_per_class=2)
     hold = prepare("borealtc", source=source, workdir=tmp_path / "hold", progress=False)
-    spline = prepare("borealtc", source=source, workdir=tmp_path / "spline", options={"imu_alignment": "spline"},
-                     progress=False)
+    spline = prepare(
+        "borealtc", source=source, workdir=tmp_path / "spline", options={"imu_alignment": "spline"}, progress=False
+    )
     assert spline.manifest["options"] == {"imu_alignment": "spline"}
     a = PreparedDataset(hold.path).view("imu").frame["curL"].to_numpy()
     b = PreparedDataset(spline.path).view("imu").frame["curL"].to_numpy()
@@ -132,5 +134,6 @@ def test_prepare_from_a_copy_of_the_real_layout(tmp_path, data_root):
         for kind in ("pro", "imu"):
             shutil.copy(data_root / "borealtc" / name / f"{kind}_00.csv", source / name)
     result = prepare("borealtc", source=source, workdir=tmp_path / "work", progress=False)
-    assert [r["name"] for r in result.manifest["runs"]] == [f"{c}/00" for c in
-                                                           ["ASPHALT", "FLOORING", "ICE", "SANDY_LOAM", "SNOW"]]
+    assert [r["name"] for r in result.manifest["runs"]] == [
+        f"{c}/00" for c in ["ASPHALT", "FLOORING", "ICE", "SANDY_LOAM", "SNOW"]
+    ]

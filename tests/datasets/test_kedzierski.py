@@ -113,8 +113,12 @@ def test_export_layout_errors(tmp_path):
 
 
 def test_export_with_polish_english_and_snake_names(tmp_path):
-    runs = [("a", "1_Panele", export_frame(seed=1)), ("b", "Laminate flooring", export_frame(seed=2)),
-            ("c", "OSB", export_frame(seed=3)), ("d", "osb", export_frame(seed=4))]
+    runs = [
+        ("a", "1_Panele", export_frame(seed=1)),
+        ("b", "Laminate flooring", export_frame(seed=2)),
+        ("c", "OSB", export_frame(seed=3)),
+        ("d", "osb", export_frame(seed=4)),
+    ]
     source = write_export(tmp_path / "src", runs)
     result = prepare("kedzierski-4w", source=source, workdir=tmp_path / "w", progress=False)
     assert [r["label"] for r in result.manifest["runs"]] == ["laminate_flooring", "laminate_flooring", "osb", "osb"]

@@ -1,0 +1,72 @@
+"""The command line: listing, prepare/info/split on data, benchmarks, and one-line errors."""
+
+import json
+
+from typer.testing import CliRunner
+
+from surfclass.cli import app
+from tests.datasets.borealtc_fixtures import write_borealtc_fixture
+
+runner = CliRunner()
+
+
+def run(*args, **env):
+    return runner.invoke(app, list(args), env=env or None)
+
+
+def test_datasets_json_lists_the_registry():
+    result = run("datasets", "--json")
+    assert result.exit_code == 0, result.output
+    names = {d["name"]: d for d in json.loads(result.stdout)}
+    assert {"borealtc", "kedzierski-4w", "kedzierski-6w"} <= set(names)
+    assert names["borealtc"]["feature_sets"]["set_6"]["columns"][-1] == "az"
+    assert names["kedzierski-6w"]["views"]["imu"]["rate"] == 100.0
+
+
+def test_prepare_info_split_on_a_fixture(tmp_path):
+    source = write_borealtc_fixture(tmp_path / "src", runs_per_class=3, seconds=40)
+    work = str(tmp_path / "work")
+    result = run("prepare", "borealtc", "--source", str(source), "--workdir", work, "--json")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["status"] == "prepared" and summary["runs"] == 15
+    again = json.loads(run("prepare", "borealtc", "--source", str(source), "--workdir", work, "--json").stdout)
+    assert again["status"] == "up-to-date"
+    info = json.loads(run("info", "borealtc", "--workdir", work, "--json").stdout)
+    assert info["views"]["imu"]["classes"]["snow"]["runs"] == 3
+    text = run("info", "borealtc", "--workdir", work)
+    assert text.exit_code == 0 and "sandy_loam" in text.stdout
+    split = run("split", "borealtc", "--features", "set_6", "--chunk-seconds", "5", "--workdir", work, "--json")
+    assert split.exit_code == 0, split.output
+    body = json.loads(split.stdout)
+    assert body["view"] == "imu" and body["config"]["chunk_seconds"] == 5.0
+    total = sum(e["chunks"] for role in ("train", "val", "test") for e in body["subsets"][role].values())
+    assert total == 15 * 9  # IMU rows 0 … 40.00 s (4001 rows): eight 5-s chunks and a 1-row tail per run
+    bench = run("bench", "windows", "--workdir", work, "--chunk-seconds", "5", "--json")
+    assert bench.exit_code == 0, bench.output
+    assert json.loads(bench.stdout)[0]["train_windows"] > 0
+
+
+def test_source_from_environment(tmp_path):
+    write_borealtc_fixture(tmp_path / "data" / "borealtc", runs_per_class=2)
+    result = run(
+        "prepare", "borealtc", "--json", SURFCLASS_DATA=str(tmp_path / "data"), SURFCLASS_WORKDIR=str(tmp_path / "w")
+    )
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["path"] == str(tmp_path / "w" / "prepared" / "borealtc")
+
+
+def test_errors_are_one_line_without_traceback(tmp_path):
+    result = run("info", "nosuch", "--workdir", str(tmp_path))
+    assert result.exit_code == 2
+    assert "error: unknown dataset 'nosuch'; registered: " in result.stderr and "kedzierski-6w" in result.stderr
+    assert "Traceback" not in result.output
+    result = run("info", "borealtc", "--workdir", str(tmp_path))
+    assert result.exit_code == 2 and "is not prepared" in result.stderr
+    result = run("prepare", "borealtc", "--source", str(tmp_path / "absent"), "--workdir", str(tmp_path))
+    assert result.exit_code == 2 and "does not exist" in result.stderr
+    source = write_borealtc_fixture(tmp_path / "src", runs_per_class=2)
+    (source / "ICE" / "pro_00.csv").write_text("time,curL\n0,1\n")
+    result = run("prepare", "borealtc", "--source", str(source), "--workdir", str(tmp_path / "w"))
+    assert result.exit_code == 2
+    assert "ICE/pro_00.csv, run 'ICE/00', column 'curR': missing column" in result.stderr
