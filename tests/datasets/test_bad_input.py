@@ -7,7 +7,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.pandas import column, data_frames, range_indexes
 
-from surfclass.datasets.base import check_table
+from surfclass.datasets import get_dataset
+from surfclass.datasets.base import RunSource, check_table
+from surfclass.datasets.borealtc import BorealTCLoader
 from surfclass.datasets.store import prepare
 from surfclass.errors import DataError
 from tests.datasets.borealtc_fixtures import write_borealtc_fixture
@@ -136,7 +138,8 @@ def test_check_table_accepts_only_clean_frames(frame, repeated_times):
     except DataError as exc:
         assert str(exc).startswith("file f.csv, run 'r'")
         values = frame.to_numpy(dtype=np.float64)
-        step = np.diff(frame["time"].to_numpy(dtype=np.float64))
+        with np.errstate(over="ignore", invalid="ignore"):
+            step = np.diff(frame["time"].to_numpy(dtype=np.float64))
         bad_time = (step < 0).any() if repeated_times else (step <= 0).any()
         assert len(frame) == 0 or not np.isfinite(values).all() or bad_time
     else:
@@ -157,3 +160,39 @@ def test_check_table_names_the_first_missing_column(present):
             check_table(frame, file="f.csv", run="r", columns=required, time_column="time")
     else:
         check_table(frame, file="f.csv", run="r", columns=required, time_column="time")
+
+
+cell = st.one_of(st.floats(-1e6, 1e6), st.just(np.nan), st.just(np.inf), st.sampled_from(["x", ""]))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.data())
+def test_loaders_raise_data_error_or_return_clean_tables(tmp_path_factory, data):
+    """Generated malformed and edge-case files reach the real loaders: a DataError or clean finite tables."""
+    folder = tmp_path_factory.mktemp("gen")
+    rows = data.draw(st.integers(0, 25))
+    increasing = data.draw(st.booleans())
+
+    def times(rate):
+        if increasing:
+            return (np.arange(rows) / rate).tolist()
+        return data.draw(st.lists(st.floats(0, 10), min_size=rows, max_size=rows))
+
+    def values(count):
+        return [data.draw(st.lists(cell, min_size=rows, max_size=rows)) for _ in range(count)]
+
+    pro = pd.DataFrame(dict(zip(["curL", "curR", "velL", "velR"], values(4), strict=True)))
+    pro.insert(0, "time", times(6.5))
+    imu = pd.DataFrame(dict(zip(["wx", "wy", "wz", "ax", "ay", "az"], values(6), strict=True)))
+    imu.insert(0, "time", times(100.0))
+    pro.to_csv(folder / "pro_00.csv", index=False)
+    imu.to_csv(folder / "imu_00.csv", index=False)
+    run = RunSource("SNOW/00", "snow", {"pro": folder / "pro_00.csv", "imu": folder / "imu_00.csv"})
+    try:
+        tables = BorealTCLoader().load_run(get_dataset("borealtc"), run, {"imu_alignment": "hold"})
+    except DataError as exc:
+        assert "run 'SNOW/00'" in str(exc)
+    else:
+        for table in tables.values():
+            assert len(table) > 0 and np.isfinite(table.to_numpy(dtype=np.float64)).all()
+            assert (np.diff(table["time"].to_numpy()) > 0).all()
