@@ -52,6 +52,8 @@ class DatasetDefinition:
     feature_sets: dict[str, FeatureSet]
     constants: dict[str, Constant] = field(default_factory=dict)
     loader_options: dict[str, Any] = field(default_factory=dict)
+    #: default window length in rows, by view and model name
+    seq_len: dict[str, dict[str, int]] = field(default_factory=dict)
 
     def constant(self, name: str) -> Any:
         return self.constants[name].value
@@ -62,6 +64,10 @@ class DatasetDefinition:
                 f"dataset {self.name!r} has no feature set {name!r}; known: {', '.join(self.feature_sets)}"
             )
         return self.feature_sets[name]
+
+    def default_seq_len(self, view: str, model: str) -> int:
+        """The dataset's default window length (rows) for a model on a view: the paper's value, else 1 s."""
+        return int(self.seq_len.get(view, {}).get(model, round(self.views[view].rate)))
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -75,6 +81,7 @@ class DatasetDefinition:
             "views": {v.name: {"rate": v.rate, "description": v.description} for v in self.views.values()},
             "feature_sets": {f.name: {"view": f.view, "columns": list(f.columns)} for f in self.feature_sets.values()},
             "constants": {k: {"value": c.value, "unit": c.unit, "source": c.source} for k, c in self.constants.items()},
+            "seq_len": self.seq_len,
         }
 
 
@@ -113,6 +120,9 @@ def parse_definition(raw: dict[str, Any], origin: str) -> DatasetDefinition:
         feature_sets=feature_sets,
         constants=constants,
         loader_options=dict(raw.get("loader_options") or {}),
+        seq_len={
+            view: {m: int(n) for m, n in per_model.items()} for view, per_model in (raw.get("seq_len") or {}).items()
+        },
     )
 
 

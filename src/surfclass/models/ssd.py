@@ -59,6 +59,7 @@ def ssd_chunked(
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
     batch, length, heads, head_dim = x.shape
+    chunk_size = min(chunk_size, max(length, 1))  # a sequence shorter than a chunk needs no padding
     pad = -length % chunk_size
     if pad:
         x, B, C = (F.pad(t, (0, 0, 0, 0, 0, pad)) for t in (x, B, C))

@@ -21,6 +21,10 @@ feature_sets:
   set_4: {view: imu, columns: [velL, velR, wx, wy, wz, ax, ay, az]}
   set_5: {view: imu, columns: [curL, curR, velL, velR, wx, wy, wz, ax, ay, az]}
   set_6: {view: imu, columns: [curL, curR, velL, velR, Ke1, wx, wy, wz, ax, ay, az]}
+seq_len:
+  # window length in rows per view and model: the paper's tuned values (its experiment configs, common.seq_len)
+  pro: {cnn: 8, rnn: 7, transformer: 7, mamba: 7}
+  imu: {cnn: 80, rnn: 80, transformer: 40, mamba: 70}
 constants:
   wheel_radius:
     value: 0.13

@@ -1,7 +1,7 @@
 name: kedzierski-4w
 title: Kędzierski et al. — skid-steer robot, 4-wheel configuration, 10 indoor surfaces (EAAI 2026)
 folder: kedzierski
-loader: kedzierski-export
+loader: kedzierski
 licence: CC BY-NC 4.0
 home: https://data.mendeley.com/datasets/j73s4z6mnv (raw ROS bags); processed export from the authors' repository lukasz-kedzierski/surface-classification, commit 92fbbae
 classes: [artificial_grass, ceramic_tiles, eva_foam_tiles, foam_underlayment, laminate_flooring, linoleum, long_carpet, osb, pvc_foamboard, short_carpet]
@@ -17,6 +17,9 @@ feature_sets:
   set_4: {view: imu, columns: [wheel_angular_velocity.1, wheel_angular_velocity.2, wheel_angular_velocity.3, wheel_angular_velocity.4, linear_acceleration.x, linear_acceleration.y, linear_acceleration.z, angular_velocity.x, angular_velocity.y, angular_velocity.z]}
   set_5: {view: imu, columns: [wheel_angular_velocity.1, wheel_angular_velocity.2, wheel_angular_velocity.3, wheel_angular_velocity.4, wheel_load.1, wheel_load.2, wheel_load.3, wheel_load.4, linear_acceleration.x, linear_acceleration.y, linear_acceleration.z, angular_velocity.x, angular_velocity.y, angular_velocity.z]}
   set_6: {view: imu, columns: [wheel_angular_velocity.1, wheel_angular_velocity.2, wheel_angular_velocity.3, wheel_angular_velocity.4, wheel_load.1, wheel_load.2, wheel_load.3, wheel_load.4, estimated_power.1, estimated_power.2, estimated_power.3, estimated_power.4, linear_acceleration.x, linear_acceleration.y, linear_acceleration.z, angular_velocity.x, angular_velocity.y, angular_velocity.z]}
+seq_len:
+  # window length in rows per view and model: the paper's tuned values (its experiment configs, common.seq_len)
+  imu: {cnn: 130, rnn: 90, transformer: 110, mamba: 100}
 loader_options:
   kinematics: 4W
   wheels: 4
