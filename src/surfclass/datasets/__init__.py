@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 from surfclass.datasets.base import Loader, RunSource
+from surfclass.datasets.belyaev_kushnarev import BelyaevKushnarevLoader
 from surfclass.datasets.borealtc import BorealTCLoader
 from surfclass.datasets.definition import DatasetDefinition, FeatureSet, ViewSpec, builtin_definitions
-from surfclass.datasets.kedzierski import KedzierskiExportLoader
+from surfclass.datasets.kedzierski_bags import KedzierskiLoader
 from surfclass.errors import ConfigError
 
 LOADERS: dict[str, Loader] = {
+    "belyaev-kushnarev": BelyaevKushnarevLoader(),
     "borealtc": BorealTCLoader(),
-    "kedzierski-export": KedzierskiExportLoader(),
+    "kedzierski": KedzierskiLoader(),  # the processed export or bagpy CSV folders, chosen per source folder
 }
 
 

@@ -57,6 +57,7 @@ def prepare(
     options = {**DEFAULT_OPTIONS.get(definition.loader, {}), **(options or {})}
     runs = loader.discover(definition, source_dir)
     files = [*loader.index_files(definition, source_dir), *(p for r in runs for p in r.files.values())]
+    files = list(dict.fromkeys(files))  # each once: runs may share a file (Belyaev–Kushnarev cuts files into runs)
     inputs = {
         str(p.relative_to(source_dir)): {"sha256": sha256_file(p), "bytes": p.stat().st_size}
         for p in track(files, "hashing inputs", enabled=progress)
