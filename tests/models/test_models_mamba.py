@@ -29,6 +29,7 @@ def test_streaming_equals_forward(d_model, d_state, head_dim, ngroups, chunk_siz
         out, cache = block.step(u[:, t], cache)
         steps.append(out)
     torch.testing.assert_close(torch.stack(steps, 1), full, atol=1e-8, rtol=0)
+    torch.testing.assert_close(block.forward_last(u), full[:, -1], atol=1e-10, rtol=0)
 
 
 def test_forward_is_causal() -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from surfclass.models.ssd import segsum, ssd_chunked, ssd_reference, ssd_step
+from surfclass.models.ssd import segsum, ssd_chunked, ssd_final_state, ssd_reference, ssd_step
 
 CASES = [  # (length, chunk_size, heads, groups)
     (37, 16, 4, 2),
@@ -40,6 +40,15 @@ def test_chunked_matches_reference(length: int, chunk: int, heads: int, groups: 
     assert y.shape == x.shape and final.shape == (2, heads, 3, 5)
     assert (y - y_ref).abs().max() < 1e-10
     assert (final - final_ref).abs().max() < 1e-10
+
+
+@pytest.mark.parametrize(("length", "chunk", "heads", "groups"), CASES)
+@pytest.mark.parametrize("with_initial", [False, True])
+def test_final_state_matches_reference(length: int, chunk: int, heads: int, groups: int, with_initial: bool) -> None:
+    x, dt, A, B, C, s0 = _inputs(length, heads, groups, seed=1)
+    s0 = s0 if with_initial else None
+    _, final_ref = ssd_reference(x, dt, A, B, C, initial_state=s0)
+    assert (ssd_final_state(x, dt, A, B, initial_state=s0) - final_ref).abs().max() < 1e-10
 
 
 def test_reference_matches_quadratic_form() -> None:

@@ -22,7 +22,7 @@ from surfclass.errors import ConfigError
 from surfclass.models import register_model
 from surfclass.models.funnel import FunnelMLP, funnel_dims
 from surfclass.models.space import CategoricalParam, FloatParam, IntParam, check_int
-from surfclass.models.ssd import ssd_chunked, ssd_step
+from surfclass.models.ssd import ssd_chunked, ssd_final_state, ssd_step
 
 EXPAND = 2
 D_CONV = 4
@@ -132,8 +132,8 @@ class Mamba2Block(nn.Module):
             return fused(x.contiguous(), dt.contiguous(), A, B.contiguous(), C.contiguous(), self.chunk_size)
         return ssd_chunked(x, dt, A, B, C, self.chunk_size)[0]
 
-    def forward(self, u: Tensor) -> Tensor:
-        """(batch, length, d_model) → (batch, length, d_model), causal in time."""
+    def _inputs(self, u: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
+        """z, x (b l h p), dt (b l h), B and C (b l g n) of a sequence."""
         batch, length, _ = u.shape
         z, xBC, dt = self._split(self.in_proj(u))
         xBC = F.silu(self.conv1d(xBC.transpose(1, 2))[..., :length].transpose(1, 2))
@@ -141,9 +141,24 @@ class Mamba2Block(nn.Module):
         x = x.reshape(batch, length, self.heads, self.head_dim)
         B = B.reshape(batch, length, self.ngroups, self.d_state)
         C = C.reshape(batch, length, self.ngroups, self.d_state)
-        dt = F.softplus(dt + self.dt_bias)
+        return z, x, F.softplus(dt + self.dt_bias), B, C
+
+    def forward(self, u: Tensor) -> Tensor:
+        """(batch, length, d_model) → (batch, length, d_model), causal in time."""
+        batch, length, _ = u.shape
+        z, x, dt, B, C = self._inputs(u)
         y = self._scan(x, dt, -torch.exp(self.A_log), B, C) + self.D[:, None] * x
         return self.out_proj(self.norm(y.reshape(batch, length, self.d_inner), z))
+
+    def forward_last(self, u: Tensor) -> Tensor:
+        """The output at the last time step only, (batch, d_model): equal to forward(u)[:, -1], in O(length)."""
+        batch = u.shape[0]
+        z, x, dt, B, C = self._inputs(u)
+        state = ssd_final_state(x, dt, -torch.exp(self.A_log), B)
+        heads = self.heads
+        C_last = C[:, -1].repeat_interleave(heads // self.ngroups, dim=1)  # b h n
+        y = torch.einsum("bhpn,bhn->bhp", state, C_last) + self.D[:, None] * x[:, -1]
+        return self.out_proj(self.norm(y.reshape(batch, self.d_inner), z[:, -1]))
 
     def allocate_cache(
         self, batch: int, dtype: torch.dtype | None = None, device: torch.device | None = None
@@ -213,5 +228,5 @@ class MambaClassifier(nn.Module):
     def forward(self, x: Tensor) -> Tensor:
         """(batch, length, input_dim) → logits (batch, num_classes)."""
         h = self.encoder(x)
-        h = h + self.block(self.norm(h))
-        return self.head(self.classifier(self.norm_f(h[:, -1])))
+        last = h[:, -1] + self.block.forward_last(self.norm(h))
+        return self.head(self.classifier(self.norm_f(last)))

@@ -97,6 +97,21 @@ def ssd_chunked(
     return y[:, :length], final_state
 
 
+def ssd_final_state(x: Tensor, dt: Tensor, A: Tensor, B: Tensor, initial_state: Tensor | None = None) -> Tensor:
+    """The state after the last step alone, S_T = Σ_t exp(Σ_{s>t} dt_s A) dt_t x_t ⊗ B_t (+ decayed S_0).
+
+    O(length) and without the chunk matrices: what a classifier reading the last step needs.
+    """
+    heads = x.shape[2]
+    B = _per_head(B, heads)  # b l h n
+    log_decay = (dt * A).cumsum(dim=1)  # b l h
+    to_end = torch.exp(log_decay[:, -1:] - log_decay)  # b l h, in (0, 1]
+    state = torch.einsum("blh,blhp,blhn->bhpn", to_end * dt, x, B)
+    if initial_state is not None:
+        state = state + torch.exp(log_decay[:, -1])[..., None, None] * initial_state
+    return state
+
+
 def ssd_step(state: Tensor, x_t: Tensor, dt_t: Tensor, A: Tensor, B_t: Tensor, C_t: Tensor) -> tuple[Tensor, Tensor]:
     """One recurrence step → (y_t (batch, heads, head_dim), new_state (batch, heads, head_dim, state_dim)).
 
