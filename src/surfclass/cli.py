@@ -16,7 +16,7 @@ from rich.table import Table
 
 from surfclass.datasets import list_datasets
 from surfclass.datasets.store import PreparedDataset, dataset_info, prepare
-from surfclass.errors import SurfclassError
+from surfclass.errors import ConfigError, SurfclassError
 from surfclass.splits import PROTOCOLS, SplitConfig, get_split, split_path
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="Surface classification from energy signals.")
@@ -176,6 +176,118 @@ def split_command(
     table = Table("subset", *prepared.classes, title=f"{protocol} protocol: chunks (rows) per class")
     for role, per_class in summary.items():
         table.add_row(role, *(f"{e['chunks']} ({e['rows']})" for e in per_class.values()))
+    console.print(table)
+
+
+def read_params(path: Path | None) -> dict[str, Any]:
+    """A JSON or YAML mapping of hyper-parameters (model parameters and optionally lr/weight_decay/batch_size)."""
+    if path is None:
+        return {}
+    import yaml
+
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f"cannot read parameters file {path}: {exc}") from None
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: expected a mapping of parameter names to values")
+    return raw.get("params", raw) if isinstance(raw.get("params"), dict) else raw
+
+
+@app.command("train")
+@reports_errors
+def train_command(
+    dataset: Annotated[str, typer.Argument(help="A prepared dataset.")],
+    model: Annotated[str, typer.Option(help="rnn, cnn, transformer or mamba.")],
+    features: Annotated[str, typer.Option(help="Feature set (see `surfclass info`).")],
+    protocol: Annotated[str, typer.Option(help=f"Split protocol: {', '.join(PROTOCOLS)}.")] = "paper",
+    chunk_seconds: Annotated[float, typer.Option(help="Chunk duration of the paper protocol.")] = 10.0,
+    split_seed: Annotated[int, typer.Option(help="Seed of the split.")] = 69,
+    seq_len: Annotated[int | None, typer.Option(help="Window length in rows (default: the dataset's).")] = None,
+    params: Annotated[Path | None, typer.Option(help="JSON/YAML file of hyper-parameters.")] = None,
+    epochs: Annotated[int, typer.Option(help="First round of epochs.")] = 150,
+    extend_epochs: Annotated[int, typer.Option(help="Extra epochs when still improving at the end.")] = 150,
+    batch_size: int | None = None,
+    lr: float | None = None,
+    train_stride: Annotated[int, typer.Option(help="Use every n-th training window.")] = 1,
+    seed: Annotated[int, typer.Option(help="Seed of initialisation and shuffling.")] = 0,
+    threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
+    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+    resume: Annotated[bool, typer.Option(help="Continue an unfinished run from its last epoch.")] = False,
+    force: Annotated[bool, typer.Option(help="Train again even when the run exists.")] = False,
+    workdir: WorkdirOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Train one model on one feature set; print the run directory (a bundle) and its metrics."""
+    from surfclass.training import TrainConfig, train
+
+    hyper = read_params(params)
+    training_keys = {k: hyper.pop(k) for k in ("lr", "weight_decay", "batch_size") if k in hyper}
+    if lr is not None:
+        training_keys["lr"] = lr
+    if batch_size is not None:
+        training_keys["batch_size"] = batch_size
+    config = TrainConfig(
+        dataset=dataset,
+        model=model,
+        features=features,
+        split=SplitConfig(protocol=protocol, chunk_seconds=chunk_seconds, seed=split_seed),
+        seq_len=seq_len,
+        params=hyper,
+        epochs=epochs,
+        extend_epochs=extend_epochs,
+        seed=seed,
+        train_stride=train_stride,
+        threads=threads,
+        device=device,
+        **training_keys,
+    )
+    result = train(config, workdir=workdir, resume=resume, force=force, progress=not as_json)
+    test = result.metrics["test"]
+    if as_json:
+        print_json({"run": str(result.path), "status": result.status, "metrics": result.metrics})
+        return
+    console.print(f"run {result.path} ({result.status})")
+    console.print(
+        f"test accuracy {test['accuracy']:.4f}, macro F1 {test['macro']['f1']:.4f} on {test['windows']} windows "
+        f"({protocol} protocol, split seed {split_seed}, seed {seed}); validation accuracy "
+        f"{result.metrics['val']['accuracy']:.4f}"
+    )
+
+
+@app.command("evaluate")
+@reports_errors
+def evaluate_command(
+    run: Annotated[Path, typer.Argument(help="A run directory (bundle).")],
+    role: Annotated[str, typer.Option(help="Split role to evaluate: test, val or train.")] = "test",
+    workdir: WorkdirOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Recompute a bundle's metrics on its split: accuracy, per-class precision/recall/F1, confusion."""
+    from surfclass.evaluation.evaluate import evaluate_bundle
+
+    metrics = evaluate_bundle(run, role=role, workdir=workdir)
+    if as_json:
+        print_json(metrics)
+        return
+    console.print(
+        f"{metrics['bundle']}: {role} accuracy {metrics['accuracy']:.4f} on {metrics['windows']} windows "
+        f"({metrics['protocol']} protocol, split seed {metrics['split_seed']}, seed {metrics['train_seed']})"
+    )
+    table = Table("class", "precision", "recall", "F1", "support")
+    for name, entry in metrics["per_class"].items():
+        table.add_row(
+            name, f"{entry['precision']:.4f}", f"{entry['recall']:.4f}", f"{entry['f1']:.4f}", str(entry["support"])
+        )
+    for average in ("macro", "weighted"):
+        entry = metrics[average]
+        table.add_row(
+            f"[bold]{average}",
+            f"{entry['precision']:.4f}",
+            f"{entry['recall']:.4f}",
+            f"{entry['f1']:.4f}",
+            str(metrics["windows"]),
+        )
     console.print(table)
 
 

@@ -1,0 +1,5 @@
+"""`python -m surfclass` runs the command line."""
+
+from surfclass.cli import main
+
+main()

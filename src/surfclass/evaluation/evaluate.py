@@ -1,0 +1,43 @@
+"""Re-evaluate a bundle on its own split of the prepared data, through the bundle's predictor."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from surfclass.datasets.store import PreparedDataset
+from surfclass.errors import ConfigError
+from surfclass.evaluation.metrics import classification_metrics
+from surfclass.inference.bundle import load
+from surfclass.splits import SplitConfig, get_split
+from surfclass.windows import WindowSet
+
+
+def evaluate_bundle(
+    path: str | Path, role: str = "test", workdir: str | Path | None = None, batch_size: int = 4096
+) -> dict[str, Any]:
+    """Metrics of a bundle on one role of the split it was trained with (raw data → bundle scaler → model)."""
+    predictor = load(path)
+    meta = predictor.meta
+    prepared = PreparedDataset.open(meta["dataset"], workdir)
+    if prepared.fingerprint != meta["data_fingerprint"]:
+        raise ConfigError(
+            f"the prepared {meta['dataset']} data differs from the data this bundle was trained on "
+            f"(fingerprint {prepared.fingerprint[:12]} vs {meta['data_fingerprint'][:12]}); re-prepare it from "
+            f"the same inputs and options"
+        )
+    view = prepared.view(meta["view"]["name"])
+    split = get_split(prepared, view.name, SplitConfig(**meta["split"]["config"]))
+    windows = WindowSet(view.array(predictor.feature_names), view.labels, split.segments(role), predictor.seq_len)
+    predictions = [predictor.predict_proba(x).argmax(axis=1) for x, _ in windows.batches(batch_size)]
+    predicted = np.concatenate(predictions) if predictions else np.empty(0, dtype=np.int64)
+    return {
+        "bundle": str(predictor.path),
+        "role": role,
+        "protocol": meta["split"]["protocol"],
+        "split_seed": meta["split"]["config"]["seed"],
+        "train_seed": meta["train_config"]["seed"],
+        **classification_metrics(windows.labels, predicted, predictor.classes),
+    }

@@ -1,0 +1,61 @@
+"""PNG plots: confusion matrix and learning curves (matplotlib, headless)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+
+def save_figure(figure: plt.Figure, path: Path) -> None:
+    """Save atomically (temporary file, then rename) and close the figure."""
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    figure.savefig(tmp, dpi=120, bbox_inches="tight")
+    plt.close(figure)
+    os.replace(tmp, path)
+
+
+def plot_confusion(confusion: list[list[int]], classes: list[str], path: Path, title: str) -> None:
+    """Row-normalised confusion matrix with counts."""
+    counts = np.asarray(confusion)
+    share = counts / np.maximum(counts.sum(axis=1, keepdims=True), 1)
+    size = 1.0 + 0.7 * len(classes)
+    figure, axes = plt.subplots(figsize=(size + 1.5, size))
+    image = axes.imshow(share, cmap="Blues", vmin=0, vmax=1)
+    axes.set_xticks(range(len(classes)), classes, rotation=45, ha="right")
+    axes.set_yticks(range(len(classes)), classes)
+    axes.set_xlabel("predicted")
+    axes.set_ylabel("true")
+    axes.set_title(title)
+    for i in range(len(classes)):
+        for j in range(len(classes)):
+            colour = "white" if share[i, j] > 0.5 else "black"
+            axes.text(j, i, f"{share[i, j]:.2f}\n{counts[i, j]}", ha="center", va="center", fontsize=7, color=colour)
+    figure.colorbar(image, ax=axes, fraction=0.046)
+    save_figure(figure, path)
+
+
+def plot_curves(history: list[dict[str, Any]], path: Path, title: str) -> None:
+    """Training and validation loss, validation accuracy and learning rate per epoch."""
+    epochs = [h["epoch"] for h in history]
+    figure, (loss_axes, acc_axes) = plt.subplots(1, 2, figsize=(10, 3.6))
+    loss_axes.plot(epochs, [h["train_loss"] for h in history], label="train")
+    loss_axes.plot(epochs, [h["val_loss"] for h in history], label="validation")
+    loss_axes.set_xlabel("epoch")
+    loss_axes.set_ylabel("cross-entropy")
+    loss_axes.legend()
+    acc_axes.plot(epochs, [h["val_accuracy"] for h in history], color="tab:green", label="validation accuracy")
+    acc_axes.set_xlabel("epoch")
+    acc_axes.set_ylabel("accuracy")
+    lr_axes = acc_axes.twinx()
+    lr_axes.plot(epochs, [h["lr"] for h in history], color="tab:gray", linestyle="--", label="learning rate")
+    lr_axes.set_yscale("log")
+    lr_axes.set_ylabel("learning rate")
+    figure.suptitle(title)
+    save_figure(figure, path)

@@ -1,0 +1,73 @@
+"""Training configuration: everything that determines a run, hashed into its directory name."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from surfclass.errors import ConfigError
+from surfclass.io import sha256_json
+from surfclass.splits import SplitConfig
+
+#: AdamW weight decay by model when not given (the paper's code defaults)
+DEFAULT_WEIGHT_DECAY = {"rnn": 1e-4, "cnn": 1e-4, "transformer": 1e-2, "mamba": 1e-2}
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run. `seq_len` None takes the dataset's default for the model and view."""
+
+    dataset: str
+    model: str
+    features: str
+    split: SplitConfig = field(default_factory=SplitConfig)
+    seq_len: int | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+    lr: float = 2e-3
+    weight_decay: float | None = None
+    batch_size: int = 256
+    #: use every n-th training window (validation and test always use all windows)
+    train_stride: int = 1
+    #: first round of epochs; when validation still improves at its end, `extend_epochs` more follow once
+    epochs: int = 150
+    extend_epochs: int = 150
+    #: "still improving" = the best validation loss fell within the last this many epochs
+    improving_window: int = 10
+    #: stop after this many epochs without a better validation loss
+    early_stopping: int = 20
+    plateau_factor: float = 0.5
+    plateau_patience: int = 5
+    min_lr: float = 1e-5
+    seed: int = 0
+    threads: int | None = None
+    device: str = "auto"
+
+    def __post_init__(self) -> None:
+        for name in ("batch_size", "train_stride", "epochs", "early_stopping", "plateau_patience", "improving_window"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.extend_epochs < 0:
+            raise ConfigError(f"extend_epochs must be >= 0, got {self.extend_epochs}")
+        if not self.lr > 0:
+            raise ConfigError(f"lr must be > 0, got {self.lr}")
+        if self.device not in ("auto", "cpu", "cuda"):
+            raise ConfigError(f"device must be auto, cpu or cuda, got {self.device!r}")
+
+    @property
+    def resolved_weight_decay(self) -> float:
+        if self.weight_decay is not None:
+            return self.weight_decay
+        return DEFAULT_WEIGHT_DECAY.get(self.model, 1e-4)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, raw: dict[str, Any]) -> TrainConfig:
+        return cls(**{**raw, "split": SplitConfig(**raw["split"])})
+
+    def run_name(self) -> str:
+        """Directory name: readable fields plus a hash of everything that changes the result."""
+        identity = {k: v for k, v in self.to_dict().items() if k not in ("threads", "device")}
+        protocol = self.split.protocol
+        return f"{self.model}-{self.features}-{protocol}-s{self.seed}-{sha256_json(identity)[:8]}"

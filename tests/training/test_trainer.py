@@ -1,0 +1,201 @@
+"""Training: real-data accuracy per model, selection on validation, the epoch rules, bundles, resume, determinism."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+from safetensors.torch import load_file
+
+import surfclass
+from surfclass.datasets.store import prepare
+from surfclass.errors import ConfigError
+from surfclass.evaluation.evaluate import evaluate_bundle
+from surfclass.inference import WEIGHTS_FILE
+from surfclass.splits import SplitConfig
+from surfclass.training import TrainConfig, train
+from surfclass.training.data import window_data
+from surfclass.training.trainer import extended_limit, stops_early
+from tests.datasets.borealtc_fixtures import write_borealtc_fixture
+
+
+@pytest.fixture(scope="module")
+def fixture_workdir(tmp_path_factory):
+    root = tmp_path_factory.mktemp("train")
+    source = write_borealtc_fixture(root / "src", runs_per_class=3, seconds=40)
+    prepare("borealtc", source=source, workdir=root / "work", progress=False)
+    return root / "work"
+
+
+@pytest.mark.parametrize("model", ["rnn", "cnn", "transformer", "mamba"])
+def test_each_model_learns_borealtc_set_1(borealtc, real_workdir, model):
+    config = TrainConfig(
+        dataset="borealtc", model=model, features="set_1", epochs=8, extend_epochs=0, lr=3e-3, batch_size=256, threads=2
+    )
+    result = train(config, workdir=real_workdir, progress=False)
+    assert result.metrics["test"]["accuracy"] >= 0.8, result.metrics["test"]["accuracy"]
+    history = json.loads((result.path / "bundle.json").read_text())["metrics"]["training"]
+    assert history["epochs"] == 8 and history["train_windows"] > 20_000
+
+
+def test_kept_weights_are_the_best_on_validation(fixture_workdir):
+    config = TrainConfig(
+        dataset="borealtc",
+        model="cnn",
+        features="set_1",
+        epochs=6,
+        extend_epochs=0,
+        split=SplitConfig(chunk_seconds=5.0),
+        seed=1,
+    )
+    result = train(config, workdir=fixture_workdir, progress=False)
+    rows = (result.path / "history.csv").read_text().splitlines()[1:]
+    val_losses = [float(line.split(",")[2]) for line in rows]
+    training = result.metrics["training"]
+    assert training["best_epoch"] == int(np.argmin(val_losses)) + 1
+    assert result.metrics["val"]["loss"] == pytest.approx(min(val_losses), rel=1e-5)
+    for name in ("confusion.png", "curves.png", "metrics.json", "bundle.json", WEIGHTS_FILE, "history.csv"):
+        assert (result.path / name).is_file(), name
+    assert not list(result.path.glob("checkpoint*"))
+    assert train(config, workdir=fixture_workdir, progress=False).status == "complete"
+
+
+def test_epoch_rules():
+    config = TrainConfig(
+        dataset="d", model="cnn", features="f", epochs=10, extend_epochs=5, improving_window=3, early_stopping=4
+    )
+    assert extended_limit(config, 10, 10, best_epoch=8) == 15  # still improving at the end: extend once
+    assert extended_limit(config, 10, 10, best_epoch=7) == 10  # converged
+    assert extended_limit(config, 15, 15, best_epoch=15) == 15  # only one extension
+    assert extended_limit(config, 9, 10, best_epoch=9) == 10
+    assert not stops_early(config, 9, best_epoch=6) and stops_early(config, 10, best_epoch=6)
+    with pytest.raises(ConfigError, match="batch_size must be >= 1"):
+        TrainConfig(dataset="d", model="cnn", features="f", batch_size=0)
+
+
+def test_bundle_round_trip_gives_identical_predictions(fixture_workdir):
+    config = TrainConfig(
+        dataset="borealtc",
+        model="rnn",
+        features="set_6",
+        epochs=2,
+        extend_epochs=0,
+        split=SplitConfig(chunk_seconds=5.0),
+        seq_len=20,
+    )
+    result = train(config, workdir=fixture_workdir, progress=False)
+    predictor = surfclass.load(result.path)
+    assert predictor.classes == ["asphalt", "flooring", "ice", "sandy_loam", "snow"]
+    assert predictor.seq_len == 20 and predictor.rate == 100.0 and len(predictor.feature_names) == 11
+    from surfclass.datasets.store import PreparedDataset
+
+    prepared = PreparedDataset.open("borealtc", fixture_workdir)
+    data = window_data(prepared, "set_6", config.split, 20)
+    x_scaled, _ = data.windows["test"].gather(np.arange(200))
+    raw = data.view.array(predictor.feature_names)
+    x_raw = raw[data.windows["test"].starts[:200, None] + np.arange(20)]
+    model = predictor.model
+    with torch.no_grad():
+        direct = torch.softmax(model(torch.from_numpy(x_scaled)), dim=-1).numpy()
+    np.testing.assert_allclose(predictor.predict_proba(x_raw), direct, atol=1e-5)
+    again = surfclass.load(result.path / "bundle.json")
+    np.testing.assert_array_equal(again.predict_proba(x_raw), predictor.predict_proba(x_raw))
+    assert set(predictor.predict(x_raw[:3])) <= set(predictor.classes)
+    evaluated = evaluate_bundle(result.path, workdir=fixture_workdir)
+    assert evaluated["accuracy"] == pytest.approx(result.metrics["test"]["accuracy"], abs=1e-12)
+    assert evaluated["confusion"] == result.metrics["test"]["confusion"]
+    with pytest.raises(ConfigError, match=r"windows must have shape \(batch, 20, 11\)"):
+        predictor.predict_proba(np.zeros((2, 19, 11)))
+    meta = json.loads((result.path / "bundle.json").read_text())
+    for key in ("model", "features", "view", "seq_len", "scaler", "classes", "split", "data_fingerprint", "versions"):
+        assert key in meta
+    assert meta["split"]["protocol"] == "paper" and meta["versions"]["torch"].startswith("2.")
+
+
+def test_same_seed_same_numbers(fixture_workdir, tmp_path):
+    config = TrainConfig(
+        dataset="borealtc",
+        model="transformer",
+        features="set_2",
+        epochs=2,
+        extend_epochs=0,
+        split=SplitConfig(chunk_seconds=5.0),
+        seed=7,
+    )
+    first = train(config, workdir=fixture_workdir, progress=False, force=True)
+    weights = load_file(str(first.path / WEIGHTS_FILE))
+    second = train(config, workdir=fixture_workdir, progress=False, force=True)
+    again = load_file(str(second.path / WEIGHTS_FILE))
+    assert all(torch.equal(weights[k], again[k]) for k in weights)
+    assert first.metrics["test"] == second.metrics["test"]
+
+
+def train_cli(workdir, *extra):
+    return [
+        sys.executable,
+        "-m",
+        "surfclass",
+        "train",
+        "borealtc",
+        "--model",
+        "cnn",
+        "--features",
+        "set_6",
+        "--chunk-seconds",
+        "5",
+        "--seq-len",
+        "40",
+        "--epochs",
+        "6",
+        "--extend-epochs",
+        "0",
+        "--seed",
+        "3",
+        "--threads",
+        "1",
+        "--workdir",
+        str(workdir),
+        "--json",
+        *extra,
+    ]
+
+
+def test_resume_after_kill_matches_an_uninterrupted_run(fixture_workdir, tmp_path):
+    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    complete = subprocess.run(train_cli(fixture_workdir), capture_output=True, text=True, env=env, timeout=300)
+    assert complete.returncode == 0, complete.stderr
+    reference = json.loads(complete.stdout)
+    # the same run in a copy of the work directory, killed after its second epoch
+    import shutil
+
+    work = tmp_path / "work"
+    shutil.copytree(fixture_workdir / "prepared", work / "prepared")
+    process = subprocess.Popen(train_cli(work), stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    run_dir = work / "runs" / "borealtc"
+    deadline = time.time() + 240
+    while time.time() < deadline:
+        states = list(run_dir.glob("*/checkpoint.json"))
+        if states and json.loads(states[0].read_text())["epoch"] >= 2:
+            break
+        assert process.poll() is None, process.stderr.read().decode()
+        time.sleep(0.02)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    epoch_at_kill = json.loads(states[0].read_text())["epoch"]
+    assert 2 <= epoch_at_kill < 6
+    refused = subprocess.run(train_cli(work), capture_output=True, text=True, env=env, timeout=300)
+    assert refused.returncode == 2 and "pass --resume to continue" in refused.stderr
+    resumed = subprocess.run(train_cli(work, "--resume"), capture_output=True, text=True, env=env, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    result = json.loads(resumed.stdout)
+    assert result["status"] == "resumed"
+    assert result["metrics"]["test"] == reference["metrics"]["test"]
+    assert result["metrics"]["training"]["epochs"] == 6
+    a = load_file(str(run_dir / os.path.basename(result["run"]) / WEIGHTS_FILE))
+    b = load_file(str(fixture_workdir / "runs" / "borealtc" / os.path.basename(reference["run"]) / WEIGHTS_FILE))
+    assert all(torch.equal(a[k], b[k]) for k in a)
