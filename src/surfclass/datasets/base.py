@@ -41,7 +41,7 @@ class Loader(Protocol):
         ...
 
 
-def read_csv(path: Path, run: str, **kwargs: Any) -> pd.DataFrame:
+def read_csv(path: Path, run: str | None, **kwargs: Any) -> pd.DataFrame:
     """pandas.read_csv with failures reported as DataError naming the file and run."""
     try:
         return pd.read_csv(path, **kwargs)

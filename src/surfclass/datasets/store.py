@@ -1,7 +1,8 @@
 """Prepared data: `prepare` turns a source folder into Parquet views plus a manifest; `PreparedDataset` reads them.
 
 Layout of `<workdir>/prepared/<dataset>/`:
-  manifest.json        inputs (sha256), options, runs (rows and duration per view), class counts, missing files
+  manifest.json        inputs (sha256), options, runs (rows and duration per view), class counts, missing files,
+                       and the dataset definition the views were made with
   view-<name>.parquet  all runs of one view: run, label, time, channels (float32), runs contiguous in time order
   splits/              saved splits (see surfclass.splits)
 """
@@ -19,7 +20,9 @@ import pandas as pd
 
 from surfclass import __version__
 from surfclass.datasets import get_dataset, get_loader
-from surfclass.datasets.definition import DatasetDefinition, FeatureSet
+from surfclass.datasets.base import Loader
+from surfclass.datasets.definition import DatasetDefinition, FeatureSet, parse_definition
+from surfclass.datasets.generic import open_spec
 from surfclass.errors import ConfigError, DataError
 from surfclass.io import atomic_directory, read_json, sha256_file, sha256_json, write_json_atomic
 from surfclass.paths import prepared_dir, resolve_source, resolve_workdir
@@ -36,9 +39,44 @@ class PrepareResult:
     manifest: dict[str, Any]
 
 
+def definition_record(definition: DatasetDefinition) -> dict[str, Any]:
+    """A definition as JSON data that `parse_definition` reads back (loader and loader options included)."""
+    return {**definition.to_dict(), "loader": definition.loader, "loader_options": definition.loader_options}
+
+
 def prepare(
-    name: str,
+    name: str | None = None,
     source: str | Path | None = None,
+    workdir: str | Path | None = None,
+    options: dict[str, Any] | None = None,
+    progress: bool = True,
+    force: bool = False,
+    *,
+    spec: str | Path | None = None,
+) -> PrepareResult:
+    """Prepare a registered dataset by `name`, or your own robot's logs described by a `spec` file.
+
+    A spec dataset is read from `source`, else the spec's `source:` (relative to the spec file), and is
+    prepared under its spec `name`; its options live in the spec, so `options` must be empty.
+    See `prepare_definition`.
+    """
+    if (name is None) == (spec is None):
+        raise ConfigError("give either a registered dataset name or a spec file")
+    if spec is not None:
+        if options:
+            raise ConfigError(f"options {', '.join(options)} do not apply to a spec dataset; set them in {spec}")
+        definition, loader, source_dir = open_spec(spec, source)
+        return prepare_definition(definition, loader, source_dir, workdir, {}, progress, force)
+    definition = get_dataset(name)
+    options = {**DEFAULT_OPTIONS.get(definition.loader, {}), **(options or {})}
+    source_dir = resolve_source(definition.folder, source)
+    return prepare_definition(definition, get_loader(definition), source_dir, workdir, options, progress, force)
+
+
+def prepare_definition(
+    definition: DatasetDefinition,
+    loader: Loader,
+    source_dir: Path,
     workdir: str | Path | None = None,
     options: dict[str, Any] | None = None,
     progress: bool = True,
@@ -46,15 +84,14 @@ def prepare(
 ) -> PrepareResult:
     """Validate a dataset's source files and write its views as Parquet with a manifest.
 
-    Does nothing when the inputs (by sha256), options and package version are unchanged, unless `force`.
-    The output folder is replaced whole and only after every run was read, so a failure leaves
-    the previous state untouched.
+    Does nothing when the inputs (by sha256), options, definition and package version are unchanged,
+    unless `force`. The output folder is replaced whole and only after every run was read, so a failure
+    leaves the previous state untouched.
     """
-    definition = get_dataset(name)
-    loader = get_loader(definition)
-    source_dir = resolve_source(definition.folder, source)
+    name = definition.name
     target = prepared_dir(resolve_workdir(workdir), name)
-    options = {**DEFAULT_OPTIONS.get(definition.loader, {}), **(options or {})}
+    options = options or {}
+    stored_definition = definition_record(definition)
     runs = loader.discover(definition, source_dir)
     files = [*loader.index_files(definition, source_dir), *(p for r in runs for p in r.files.values())]
     files = list(dict.fromkeys(files))  # each once: runs may share a file (Belyaev–Kushnarev cuts files into runs)
@@ -63,7 +100,7 @@ def prepare(
         for p in track(files, "hashing inputs", enabled=progress)
     }
     fingerprint = sha256_json(
-        {"inputs": inputs, "options": options, "version": __version__, "definition": definition.to_dict()}
+        {"inputs": inputs, "options": options, "version": __version__, "definition": stored_definition}
     )
     manifest_path = target / MANIFEST
     if not force and manifest_path.is_file():
@@ -74,7 +111,7 @@ def prepare(
     tables: dict[str, list[pd.DataFrame]] = {view: [] for view in definition.views}
     run_records = []
     for run_id, run in enumerate(track(runs, f"preparing {name}", enabled=progress)):
-        views = get_loader(definition).load_run(definition, run, options)
+        views = loader.load_run(definition, run, options)
         record = {
             "id": run_id,
             "name": run.name,
@@ -124,6 +161,7 @@ def prepare(
                 {"run": r["name"], "file": f, "views": [v]} for r in run_records for v, f in r["missing"].items()
             ],
             "inputs": inputs,
+            "definition": stored_definition,
         }
         write_json_atomic(staging / MANIFEST, manifest)
     return PrepareResult(target, "prepared", manifest)
@@ -178,7 +216,10 @@ class PreparedDataset:
     def open(cls, name: str, workdir: str | Path | None = None) -> PreparedDataset:
         path = prepared_dir(resolve_workdir(workdir), name)
         if not (path / MANIFEST).is_file():
-            get_dataset(name)  # an unknown name gets the registry's error
+            try:
+                get_dataset(name)  # an unknown name gets the registry's error
+            except ConfigError as exc:
+                raise ConfigError(f"{exc}; a spec dataset is known once prepared (prepare --spec)") from None
             raise ConfigError(f"dataset {name!r} is not prepared in {path.parent}; run `surfclass prepare {name}`")
         return cls(path)
 
@@ -188,7 +229,10 @@ class PreparedDataset:
 
     @cached_property
     def definition(self) -> DatasetDefinition:
-        return get_dataset(self.name)
+        """The definition the views were prepared with (kept in the manifest; spec datasets have no other)."""
+        if "definition" not in self.manifest:
+            raise ConfigError(f"{self.path} was prepared by an older surfclass; run `surfclass prepare` again")
+        return parse_definition(self.manifest["definition"], str(self.path / MANIFEST))
 
     @property
     def classes(self) -> list[str]:

@@ -1,0 +1,383 @@
+"""The generic loader for robot specs (`surfclass.datasets.spec`): runs, labels, rates, views and derived features.
+
+A run is one match of the first stream's file pattern; its name is the pattern's `*` values joined by
+`/` (e.g. `carpet/2024-05-01_1` for `*/*/motors.csv`). Times are converted to seconds and shifted so
+that each run starts at 0 at the earliest first sample of its streams; the streams of a run must
+therefore share one clock.
+
+A view keeps the times covered by all its streams: from the latest first sample to the earliest last
+sample (for `hold`, up to one sampling period after it, as every row there still has a sample at or
+before it). `hold` takes the last sample at or before each row (causal); `linear` and `spline`
+interpolate (not causal). Derived features are computed per row on the view's aligned columns.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from surfclass.datasets.base import RunSource, check_table, read_csv
+from surfclass.datasets.definition import DatasetDefinition, ViewSpec
+from surfclass.datasets.spec import (
+    TICKS_PER_SECOND,
+    UNIFORM,
+    Derived,
+    RobotSpec,
+    Stream,
+    ViewPlan,
+    load_spec,
+)
+from surfclass.errors import DataError
+from surfclass.features.align import align, uniform_grid
+from surfclass.features.energy import electrical_power, ke1, mechanical_power, motor_voltage, side_mean, yaw_rate
+from surfclass.paths import resolve_source
+
+LOADER = "spec"
+
+
+@dataclass
+class StreamData:
+    """One stream of one run: times (s from `start`), canonical columns and its rate."""
+
+    file: Path
+    #: its first timestamp (s, exact) on the clock the run's streams share
+    start: Fraction
+    time: NDArray
+    values: dict[str, NDArray]
+    rate: float
+
+
+def open_spec(path: str | Path, source: str | Path | None = None) -> tuple[DatasetDefinition, SpecLoader, Path]:
+    """Check a spec, find its runs and return its definition, loader and source folder, ready for `prepare`.
+
+    The source folder is `source`, else the spec's `source:` (relative to the spec file), else
+    `$SURFCLASS_DATA/<name>`. Classes default to the labels found (sorted); an undeclared stream rate is
+    inferred from the median time step of the first run that has the stream.
+    """
+    spec = load_spec(path)
+    default = spec.path.parent / spec.source if spec.source is not None else None
+    source_dir = resolve_source(spec.name, source if source is not None else default)
+    loader = SpecLoader(spec)
+    runs = loader.scan(source_dir)
+    view_streams = dict.fromkeys(s for v in spec.views.values() for s in v.streams)
+    rates = {name: stream_rate(spec.streams[name], runs, source_dir) for name in spec.streams if name in view_streams}
+    definition = DatasetDefinition(
+        name=spec.name,
+        title=spec.title,
+        folder=spec.name,
+        loader=LOADER,
+        licence=spec.licence,
+        home=spec.home,
+        classes=spec.classes if spec.classes is not None else tuple(sorted({r.label for r in runs})),
+        excluded_classes=spec.exclude,
+        views={
+            v.name: ViewSpec(v.name, v.rate if v.clock == UNIFORM else rates[v.clock]["rate"], v.description)
+            for v in spec.views.values()
+        },
+        feature_sets=spec.feature_sets,
+        constants=spec.constants,
+        loader_options={**spec.record(), "rates": rates},
+    )
+    return definition, loader, source_dir
+
+
+def stream_rate(stream: Stream, runs: list[RunSource], source: Path) -> dict[str, Any]:
+    """The stream's rate (Hz) and where it comes from: declared, or inferred from its first file's median step."""
+    if stream.rate is not None:
+        return {"rate": stream.rate, "from": f"declared at streams.{stream.name}.rate"}
+    run = next((r for r in runs if stream.name in r.files), None)
+    if run is None:
+        raise DataError(f"no run has a {stream.name} file to infer its rate from", file=source)
+    path = run.files[stream.name]
+    table = check_table(
+        read_csv(path, run.name, sep=stream.sep), file=path, run=run.name, columns=[], time_column=stream.time
+    )
+    step = median_step(table[stream.time].to_numpy() / TICKS_PER_SECOND[stream.time_unit], stream, path, run.name)
+    rate = float(f"{1.0 / step:.4g}")  # 4 significant digits: a nominal rate, not the jitter of one file
+    return {"rate": rate, "from": f"inferred from {path.relative_to(source).as_posix()}"}
+
+
+def median_step(time: NDArray, stream: Stream, path: Path, run: str) -> float:
+    """Median time step (s) of a stream in one run."""
+    if len(time) < 2:
+        raise DataError("has a single row; a sampling rate needs at least 2", file=path, run=run, column=stream.time)
+    return float(np.median(np.diff(time)))
+
+
+def match_files(source: Path, stream: Stream) -> dict[tuple[str, ...], Path]:
+    """Files matching a stream's pattern by their `*` values, sorted; hidden files and folders are skipped."""
+    regex = stream.regex
+    found = {}
+    for path in sorted(source.glob(stream.file)):
+        relative = path.relative_to(source)
+        if any(part.startswith(".") for part in relative.parts) or not path.is_file():
+            continue
+        match = regex.fullmatch(relative.as_posix())
+        if match:
+            found[match.groups()] = path
+    return found
+
+
+class SpecLoader:
+    """Loader (see `surfclass.datasets.base.Loader`) for the runs described by one robot spec."""
+
+    def __init__(self, spec: RobotSpec) -> None:
+        self.spec = spec
+        self._runs: dict[Path, list[RunSource]] = {}
+
+    def index_files(self, definition: DatasetDefinition, source: Path) -> list[Path]:
+        """The labels file of a mapping label."""
+        return [source / self.spec.label.file] if self.spec.label.kind == "mapping" else []
+
+    def discover(self, definition: DatasetDefinition, source: Path) -> list[RunSource]:
+        """The runs (see `scan`), checked against the definition's classes."""
+        runs = self.scan(source)
+        primary = self.spec.primary.name
+        for run in runs:
+            if run.label not in definition.classes:
+                raise DataError(
+                    f"label {run.label!r} is not one of the classes {', '.join(definition.classes)} "
+                    "(add it to classes or exclude)",
+                    file=run.files[primary],
+                    run=run.name,
+                )
+        found = {r.label for r in runs}
+        for label in definition.classes:
+            if label not in found:
+                raise DataError(f"no runs for class {label!r}", file=source)
+        return runs
+
+    def scan(self, source: Path) -> list[RunSource]:
+        """Every run not excluded, with its label and files; read once per source folder."""
+        if source not in self._runs:
+            self._runs[source] = self._scan(source)
+        return self._runs[source]
+
+    def _scan(self, source: Path) -> list[RunSource]:
+        spec = self.spec
+        primary = spec.primary
+        matches = match_files(source, primary)
+        if not matches:
+            raise DataError(f"no file matches streams.{primary.name}.file {primary.file!r}", file=source)
+        for stream in list(spec.streams.values())[1:]:
+            for key, path in match_files(source, stream).items():
+                if key not in matches:
+                    raise DataError(f"has no matching {primary.name} file {primary.path_for(key)}", file=path)
+        mapping = self._mapping(source) if spec.label.kind == "mapping" else None
+        runs = []
+        for key in matches:
+            name = "/".join(key)
+            paths = {stream.name: source / stream.path_for(key) for stream in spec.streams.values()}
+            label = self._label(source, key, paths, mapping)
+            if label in spec.exclude:
+                continue
+            run = RunSource(name=name, label=label, files={})
+            for stream in spec.streams.values():
+                path = paths[stream.name]
+                if path.is_file():
+                    run.files[stream.name] = path
+                elif stream.optional:
+                    run.missing[stream.name] = path
+                else:
+                    raise DataError(
+                        f"file is missing (streams.{stream.name}.file {stream.file!r})", file=path, run=name
+                    )
+            runs.append(run)
+        if mapping is not None:
+            unknown = sorted(mapping.keys() - {"/".join(key) for key in matches})
+            if unknown:
+                raise DataError(
+                    f"lists run(s) that do not exist: {', '.join(unknown)}; runs are named by the * values "
+                    f"of streams.{primary.name}.file, e.g. {'/'.join(next(iter(matches)))!r}",
+                    file=source / spec.label.file,
+                    column=spec.label.run_column,
+                )
+        if not runs:
+            raise DataError("every run is excluded", file=source)
+        return runs
+
+    def _label(self, source: Path, key: tuple[str, ...], paths: dict[str, Path], mapping: dict[str, str] | None) -> str:
+        label, primary, run = self.spec.label, self.spec.primary, "/".join(key)
+        if mapping is not None:
+            if run not in mapping:
+                raise DataError(f"run {run!r} is not listed", file=source / label.file, column=label.run_column)
+            return mapping[run]
+        if label.kind == "column":
+            return self._column_label(run, paths[label.stream])
+        folders = Path(primary.path_for(key)).parts[:-1]
+        if not -len(folders) <= label.level < len(folders):
+            raise DataError(
+                f"has no folder at label.level {label.level} ({len(folders)} folders)",
+                file=paths[primary.name],
+                run=run,
+            )
+        return folders[label.level]
+
+    def _column_label(self, run: str, path: Path) -> str:
+        """The one value of the label column in a run's file."""
+        label = self.spec.label
+        sep = self.spec.streams[label.stream].sep
+        if not path.is_file():
+            raise DataError("file is missing (it holds the label column)", file=path, run=run)
+        header = read_csv(path, run, sep=sep, nrows=0).columns
+        if label.column not in header:
+            raise DataError(
+                f"missing label column; found {', '.join(map(str, header))}", file=path, run=run, column=label.column
+            )
+        values = read_csv(path, run, sep=sep, usecols=[label.column], dtype=str, keep_default_na=False)[label.column]
+        values = values.str.strip().to_numpy()
+        if len(values) == 0:
+            raise DataError("run has no rows", file=path, run=run)
+        empty = np.flatnonzero(values == "")
+        if len(empty):
+            raise DataError("empty label cell", file=path, run=run, column=label.column, row=int(empty[0]))
+        other = np.flatnonzero(values != values[0])
+        if len(other):
+            row = int(other[0])
+            raise DataError(
+                f"label column must hold one value per run; row 0 has {values[0]!r}, row {row} has {values[row]!r}",
+                file=path,
+                run=run,
+                column=label.column,
+                row=row,
+            )
+        return str(values[0])
+
+    def _mapping(self, source: Path) -> dict[str, str]:
+        """Run name → label from the labels file."""
+        label = self.spec.label
+        path = source / label.file
+        if not path.is_file():
+            raise DataError("labels file is missing (label.file)", file=path)
+        frame = read_csv(path, None, dtype=str, keep_default_na=False)
+        for column in (label.run_column, label.label_column):
+            if column not in frame.columns:
+                raise DataError(f"missing column; found {', '.join(map(str, frame.columns))}", file=path, column=column)
+        mapping: dict[str, str] = {}
+        for row, (run, value) in enumerate(zip(frame[label.run_column], frame[label.label_column], strict=True)):
+            run, value = run.strip(), value.strip()
+            if not run or not value:
+                column = label.run_column if not run else label.label_column
+                raise DataError("empty cell", file=path, column=column, row=row)
+            if run in mapping:
+                raise DataError(f"run {run!r} is listed twice", file=path, column=label.run_column, row=row)
+            mapping[run] = value
+        return mapping
+
+    def load_run(
+        self, definition: DatasetDefinition, run: RunSource, options: dict[str, Any]
+    ) -> dict[str, pd.DataFrame]:
+        """Tables of the views whose streams this run has; streams are read once and shared by the views."""
+        rates = definition.loader_options["rates"]
+        data = {name: self._read(self.spec.streams[name], run, rates[name]) for name in rates if name in run.files}
+        origin = min((stream.start for stream in data.values()), default=Fraction(0))
+        for stream in data.values():
+            stream.time = stream.time + float(stream.start - origin)
+        return {
+            view.name: self._view(view, data, run, definition)
+            for view in self.spec.views.values()
+            if all(name in data for name in view.streams)
+        }
+
+    def _read(self, stream: Stream, run: RunSource, rate: dict[str, Any]) -> StreamData:
+        """A stream's file, checked, in seconds and canonical units; its median step must match its rate.
+
+        Times are taken relative to the first one before they are scaled to seconds, and the first one is
+        kept exact, so that large absolute timestamps (e.g. Unix time in ms) keep their steps, and samples
+        of two streams at the same instant stay at the same time (hold takes a sample at its own time).
+        """
+        path = run.files[stream.name]
+        sources = list(dict.fromkeys(c.source for c in stream.columns.values()))
+        table = check_table(
+            read_csv(path, run.name, sep=stream.sep), file=path, run=run.name, columns=sources, time_column=stream.time
+        )
+        raw_time = table[stream.time].to_numpy()
+        per_second = TICKS_PER_SECOND[stream.time_unit]
+        time = (raw_time - raw_time[0]) / per_second
+        step = median_step(time, stream, path, run.name)
+        if abs(1.0 / (step * rate["rate"]) - 1.0) > stream.rate_tolerance:
+            raise DataError(
+                f"median time step {step:.6g} s ({1.0 / step:.4g} Hz) does not match the stream rate "
+                f"{rate['rate']:.4g} Hz {rate['from']} (tolerance {stream.rate_tolerance:.0%})",
+                file=path,
+                run=run.name,
+                column=stream.time,
+            )
+        values = {name: table[c.source].to_numpy() * c.scale for name, c in stream.columns.items()}
+        start = Fraction(raw_time[0]) / per_second
+        return StreamData(file=path, start=start, time=time, values=values, rate=rate["rate"])
+
+    def _view(
+        self, view: ViewPlan, data: dict[str, StreamData], run: RunSource, definition: DatasetDefinition
+    ) -> pd.DataFrame:
+        """One view of a run from its streams' data (times in s from the run's earliest sample)."""
+        start = max(data[name].time[0] for name in view.streams)
+        end = min(
+            (data[s].time[-1] + (1.0 / data[s].rate if method == "hold" else 0.0) for s, method in view.align.items()),
+            default=np.inf,
+        )
+        columns: dict[str, NDArray] = {}
+        if view.clock == UNIFORM:
+            assert view.rate is not None
+            target = start + uniform_grid(end - start, view.rate) if end >= start else np.empty(0)
+        else:
+            clock = data[view.clock]
+            keep = (clock.time >= start) & (clock.time <= end)
+            target = clock.time[keep]
+            columns.update({name: values[keep] for name, values in clock.values.items()})
+        if len(target) == 0:
+            raise DataError(
+                f"view {view.name!r}: streams {', '.join(view.streams)} do not overlap in time",
+                file=data[view.streams[0]].file,
+                run=run.name,
+            )
+        for name, method in view.align.items():
+            stream = data[name]
+            aligned = align(method, stream.time, np.column_stack(list(stream.values.values())), target)
+            columns.update(zip(stream.values, aligned.T, strict=True))
+        table = {"time": target, **columns}
+        for index in view.derived:
+            table.update(derive(self.spec.derived[index], table, definition))
+        return pd.DataFrame(table)
+
+
+def _voltages(inputs: dict[str, NDArray], c: dict[str, float]) -> NDArray:
+    """Measured voltages, else U = I·R·sign(ω) + Ke·ω with shaft speed ω = v / wheel_radius · gear_ratio."""
+    if "voltages" in inputs:
+        return inputs["voltages"]
+    shaft = inputs["speeds"]
+    if "wheel_radius" in c:
+        shaft = shaft / c["wheel_radius"]
+    if "gear_ratio" in c:
+        shaft = shaft * c["gear_ratio"]
+    return motor_voltage(inputs["currents"], shaft, c["armature_resistance"], c["back_emf_constant"])
+
+
+def _all(values: NDArray) -> list[int]:
+    return list(range(values.shape[1]))
+
+
+DERIVE: dict[str, Callable[[dict[str, NDArray], dict[str, float]], list[NDArray]]] = {
+    "ke1": lambda x, c: [ke1(x["currents"], _voltages(x, c), c["no_load_current"])],
+    "motor_voltage": lambda x, c: list(_voltages(x, c).T),
+    "electrical_power": lambda x, c: list(electrical_power(x["currents"], _voltages(x, c)).T),
+    "mechanical_power": lambda x, c: list(mechanical_power(x["torque"], x["speed"]).T),
+    "side_mean": lambda x, c: [side_mean(x["columns"], _all(x["columns"]))],
+    "yaw_rate": lambda x, c: [
+        yaw_rate(side_mean(x["left"], _all(x["left"])), side_mean(x["right"], _all(x["right"])), c["track"])
+    ],
+}
+
+
+def derive(entry: Derived, table: dict[str, NDArray], definition: DatasetDefinition) -> dict[str, NDArray]:
+    """The output columns of one derived entry, from the table's columns and the definition's constants."""
+    inputs = {role: np.column_stack([table[c] for c in columns]) for role, columns in entry.inputs.items()}
+    constants = {parameter: float(definition.constant(name)) for parameter, name in entry.constants.items()}
+    return dict(zip(entry.names, DERIVE[entry.kind](inputs, constants), strict=True))
