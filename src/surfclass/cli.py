@@ -67,7 +67,10 @@ def datasets_command(as_json: JsonOption = False) -> None:
 @app.command("prepare")
 @reports_errors
 def prepare_command(
-    dataset: Annotated[str, typer.Argument(help="Registered dataset name (see `surfclass datasets`).")],
+    dataset: Annotated[
+        str | None, typer.Argument(help="Registered dataset name (see `surfclass datasets`); omit with --spec.")
+    ] = None,
+    spec: Annotated[Path | None, typer.Option(help="YAML spec of your own robot's logs (instead of DATASET).")] = None,
     source: Annotated[Path | None, typer.Option(help="Source folder (default: $SURFCLASS_DATA/<folder>).")] = None,
     workdir: WorkdirOption = None,
     imu_alignment: Annotated[
@@ -78,7 +81,10 @@ def prepare_command(
 ) -> None:
     """Validate a dataset's files and write its views (Parquet) and manifest to the work directory."""
     options = {"imu_alignment": imu_alignment} if imu_alignment else None
-    result = prepare(dataset, source=source, workdir=workdir, options=options, progress=not as_json, force=force)
+    result = prepare(
+        dataset, source=source, workdir=workdir, options=options, progress=not as_json, force=force, spec=spec
+    )
+    dataset = result.manifest["dataset"]
     summary = {
         "dataset": dataset,
         "status": result.status,
@@ -209,7 +215,7 @@ def train_command(
     extend_epochs: Annotated[int, typer.Option(help="Extra epochs when still improving at the end.")] = 150,
     batch_size: int | None = None,
     lr: float | None = None,
-    train_stride: Annotated[int, typer.Option(help="Use every n-th training window.")] = 1,
+    train_stride: Annotated[int, typer.Option(help="Use every n-th train/validation window.")] = 1,
     seed: Annotated[int, typer.Option(help="Seed of initialisation and shuffling.")] = 0,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
@@ -338,6 +344,55 @@ def bench_windows_command(
             f"{r['speedup_build']:.0f}",
             f"{r['speedup_build_and_iterate']:.1f}",
             f"{r['memory_ratio_build_and_iterate']:.0f}",
+        )
+    console.print(table)
+
+
+@bench_app.command("train")
+@reports_errors
+def bench_train_command(
+    dataset: str = "borealtc",
+    models: Annotated[list[str] | None, typer.Option("--model", help="Models to time (repeatable).")] = None,
+    batch_size: Annotated[list[int] | None, typer.Option(help="Batch sizes (repeatable).")] = None,
+    threads: int = 2,
+    seconds: Annotated[float, typer.Option(help="Timed training per model and batch size.")] = 5.0,
+    workdir: WorkdirOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Training samples/s per model on BorealTC imu (set_6, L=80) and pro (set_1, L=8) windows."""
+    from surfclass.bench.train import bench_train
+
+    rows = bench_train(
+        PreparedDataset.open(dataset, workdir),
+        models=models,
+        batch_sizes=tuple(batch_size or (256, 1024)),
+        threads=threads,
+        seconds=seconds,
+    )
+    if as_json:
+        print_json(rows)
+        return
+    table = Table(
+        "view",
+        "set",
+        "L",
+        "model",
+        "params",
+        "batch",
+        "samples/s",
+        "epoch s",
+        title=f"training throughput, {threads} threads",
+    )
+    for r in rows:
+        table.add_row(
+            r["view"],
+            r["feature_set"],
+            str(r["seq_len"]),
+            r["model"],
+            str(r["parameters"]),
+            str(r["batch_size"]),
+            f"{r['samples_per_s']:.0f}",
+            f"{r['epoch_s']:.1f}",
         )
     console.print(table)
 

@@ -21,7 +21,7 @@ DEFAULT_PARAMS = {
     "enc_factor": 2.0,
     "num_layers": 2,
     "ff_factor": 2,
-    "dropout": 0.1,
+    "dropout": 0.0,
     "cls_layers": 1,
     "cls_factor": 0.5,
 }
@@ -63,7 +63,7 @@ class TransformerClassifier(nn.Module):
         enc_factor: float = 2.0,
         num_layers: int = 2,
         ff_factor: float = 2,
-        dropout: float = 0.1,
+        dropout: float = 0.0,
         cls_layers: int = 1,
         cls_factor: float = 0.5,
     ) -> None:

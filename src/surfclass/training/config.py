@@ -26,7 +26,7 @@ class TrainConfig:
     lr: float = 2e-3
     weight_decay: float | None = None
     batch_size: int = 256
-    #: use every n-th training window (validation and test always use all windows)
+    #: use every n-th training and validation window (a cheaper epoch; test always uses every window)
     train_stride: int = 1
     #: first round of epochs; when validation still improves at its end, `extend_epochs` more follow once
     epochs: int = 150

@@ -32,20 +32,20 @@ def window_data(
     split_config: SplitConfig,
     seq_len: int,
     roles: tuple[str, ...] = ("train", "val", "test"),
-    fit_stride: int = 1,
+    strides: dict[str, int] | None = None,
 ) -> WindowData:
     """Windows of `roles` over the feature set's view, standardised with the rows of the first role only.
 
-    The first (fitting) role takes every `fit_stride`-th window; the others take every window.
+    `strides` keeps every n-th window of a role (default: every window).
     """
+    strides = strides or {}
     view, features = prepared.feature_view(feature_set)
     split = get_split(prepared, view.name, split_config)
     raw = view.array(features.columns)
     scaler = fit_scaler(raw, split.rows(roles[0]))
     data = scale(scaler, raw)
     windows = {
-        role: WindowSet(data, view.labels, split.segments(role), seq_len, fit_stride if i == 0 else 1)
-        for i, role in enumerate(roles)
+        role: WindowSet(data, view.labels, split.segments(role), seq_len, strides.get(role, 1)) for role in roles
     }
     for role, window_set in windows.items():
         if len(window_set) == 0:

@@ -153,7 +153,13 @@ def train(
     prepared = PreparedDataset.open(config.dataset, workdir)
     view_name = prepared.definition.feature_set(config.features).view
     seq_len = config.seq_len or prepared.definition.default_seq_len(view_name, config.model)
-    data = window_data(prepared, config.features, config.split, seq_len, fit_stride=config.train_stride)
+    data = window_data(
+        prepared,
+        config.features,
+        config.split,
+        seq_len,
+        strides={"train": config.train_stride, "val": config.train_stride},
+    )
     params = {**default_params(config.model), **config.params}
 
     torch.manual_seed(config.seed)
