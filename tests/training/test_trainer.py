@@ -112,7 +112,18 @@ def test_bundle_round_trip_gives_identical_predictions(fixture_workdir):
     with pytest.raises(ConfigError, match=r"windows must have shape \(batch, 20, 11\)"):
         predictor.predict_proba(np.zeros((2, 19, 11)))
     meta = json.loads((result.path / "bundle.json").read_text())
-    for key in ("model", "features", "view", "seq_len", "scaler", "classes", "split", "data_fingerprint", "versions"):
+    for key in (
+        "model",
+        "features",
+        "view",
+        "seq_len",
+        "scaler",
+        "classes",
+        "split",
+        "data_fingerprint",
+        "definition",
+        "versions",
+    ):
         assert key in meta
     assert meta["split"]["protocol"] == "paper" and meta["versions"]["torch"].startswith("2.")
 

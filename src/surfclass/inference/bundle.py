@@ -1,8 +1,9 @@
 """A bundle is a run directory: `model.safetensors` (weights) + `bundle.json` (everything else).
 
 `bundle.json` holds the model name and hyper-parameters, feature names, view and rate, window
-length, scaler statistics, class names, split and protocol, data fingerprint, metrics and the
-versions of the package and its libraries. No pickle is written or read.
+length, scaler statistics, class names, split and protocol, data fingerprint, the dataset
+definition (constants, derived features) and prepare options, metrics and the versions of the
+package and its libraries. No pickle is written or read.
 """
 
 from __future__ import annotations

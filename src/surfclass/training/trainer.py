@@ -294,6 +294,8 @@ def bundle_meta(
         "scaler": scaler_to_dict(data.scaler, data.features.columns),
         "split": {"protocol": config.split.protocol, "key": data.split.key, "config": data.split.to_dict()["config"]},
         "data_fingerprint": prepared.fingerprint,
+        "definition": prepared.manifest["definition"],
+        "prepare_options": prepared.manifest["options"],
         "train_config": config.to_dict(),
         "metrics": metrics,
         "surfclass_version": __version__,
