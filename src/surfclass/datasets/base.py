@@ -53,6 +53,18 @@ def read_csv(path: Path, run: str | None, **kwargs: Any) -> pd.DataFrame:
         raise DataError(f"cannot be parsed as CSV ({exc})", file=path, run=run) from None
 
 
+def require_columns(frame: pd.DataFrame, columns: list[str], *, file: Path, run: str | None) -> None:
+    """DataError naming the first missing column (and listing all missing and found ones)."""
+    missing = [c for c in columns if c not in frame.columns]
+    if missing:
+        raise DataError(
+            f"missing column(s) {', '.join(map(repr, missing))}; found {', '.join(map(str, frame.columns))}",
+            file=file,
+            run=run,
+            column=missing[0],
+        )
+
+
 def check_table(
     frame: pd.DataFrame,
     *,
@@ -67,14 +79,7 @@ def check_table(
     Rejects missing columns, non-numeric cells, NaN or infinite values, an empty table and
     timestamps that go backwards; repeated timestamps are rejected unless `repeated_times`.
     """
-    missing = [c for c in [time_column, *columns] if c not in frame.columns]
-    if missing:
-        raise DataError(
-            f"missing column(s) {', '.join(map(repr, missing))}; found {', '.join(map(str, frame.columns))}",
-            file=file,
-            run=run,
-            column=missing[0],
-        )
+    require_columns(frame, [time_column, *columns], file=file, run=run)
     if len(frame) == 0:
         raise DataError("run has no rows", file=file, run=run)
     out = {}

@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from surfclass.datasets.base import RunSource, check_table, read_csv
+from surfclass.datasets.base import RunSource, check_table, read_csv, require_columns
 from surfclass.datasets.definition import DatasetDefinition
 from surfclass.errors import ConfigError, DataError
 from surfclass.features.energy import electrical_power, ke1, motor_voltage
@@ -118,14 +118,7 @@ def check_increasing(time: NDArray, start: int, stop: int, *, file: Path, run: s
 def surface_labels(frame: pd.DataFrame, path: Path, definition: DatasetDefinition) -> NDArray:
     """Common surface of the three wheels per row, UNDEFINED where they disagree."""
     stem = path.stem
-    missing = [c for c in WHEEL_SURFACE if c not in frame.columns]
-    if missing:
-        raise DataError(
-            f"missing column(s) {', '.join(map(repr, missing))}; a trajectory file needs w1surf..w3surf",
-            file=path,
-            run=stem,
-            column=missing[0],
-        )
+    require_columns(frame, WHEEL_SURFACE, file=path, run=stem)
     wheels = []
     for column in WHEEL_SURFACE:
         values = frame[column]
