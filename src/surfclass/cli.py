@@ -297,6 +297,32 @@ def evaluate_command(
     console.print(table)
 
 
+@app.command("fetch")
+@reports_errors
+def fetch_command(
+    dataset: Annotated[str, typer.Argument(help="Registered dataset name (see `surfclass datasets`).")],
+    dest: Annotated[
+        Path | None, typer.Option(help="Download folder (default: $SURFCLASS_DATA or ./surfclass-data).")
+    ] = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Download a dataset from its public home, verify checksums, and print the --source for `prepare`."""
+    from surfclass.datasets.fetch import fetch
+
+    result = fetch(dataset, dest, progress=not as_json)
+    if as_json:
+        print_json({"dataset": dataset, **result.to_dict()})
+        return
+    console.print(
+        f"{dataset}: {len(result.files)} files in {result.source} ({len(result.skipped)} already present, "
+        f"{result.downloaded_bytes / 1e6:.1f} MB downloaded)",
+        soft_wrap=True,
+    )
+    for name in result.missing:
+        console.print(f"  missing upstream: {name}", soft_wrap=True)
+    console.print(f"next: surfclass prepare {dataset} --source {result.source}", soft_wrap=True)
+
+
 @bench_app.command("windows")
 @reports_errors
 def bench_windows_command(

@@ -54,6 +54,8 @@ class DatasetDefinition:
     loader_options: dict[str, Any] = field(default_factory=dict)
     #: default window length in rows, by view and model name
     seq_len: dict[str, dict[str, int]] = field(default_factory=dict)
+    #: where and how `surfclass fetch` downloads the source files (see surfclass.datasets.fetch)
+    fetch: dict[str, Any] = field(default_factory=dict)
 
     def constant(self, name: str) -> Any:
         return self.constants[name].value
@@ -123,6 +125,7 @@ def parse_definition(raw: dict[str, Any], origin: str) -> DatasetDefinition:
         seq_len={
             view: {m: int(n) for m, n in per_model.items()} for view, per_model in (raw.get("seq_len") or {}).items()
         },
+        fetch=dict(raw.get("fetch") or {}),
     )
 
 

@@ -84,3 +84,18 @@ constants:
             [0.00923903399683013, 26.660150788314372, -0.00035073494324707616],
             [8.908361851373143e-06, -0.00035073494324707616, 5.677840300207944e-07]]
         R: [[0.0026538915888636144, 0.0], [0.0, 29.643295687019553]]
+fetch:
+  # `surfclass fetch belyaev-kushnarev`: the six CSV files of Zenodo record 17165944. Their md5 and size are not
+  # pinned here: they are read first from the record API (`checksums`), which lists them for every file.
+  method: files
+  home: https://zenodo.org/records/17165944
+  layout: circle.csv, gray.csv, green.csv, red.csv, square.csv, table.csv
+  checksums: https://zenodo.org/api/records/17165944
+  url: https://zenodo.org/records/17165944/files/{name}?download=1
+  files:
+    - {name: circle.csv}
+    - {name: gray.csv}
+    - {name: green.csv}
+    - {name: red.csv}
+    - {name: square.csv}
+    - {name: table.csv}

@@ -43,3 +43,16 @@ constants:
     value: [2, 3]
     unit: wheel index
     source: "Kędzierski code, src/utils/processing.py: circular wheel indexing"
+fetch:
+  # Mendeley Data offers no stable direct file URLs, so `surfclass fetch` prints these instructions. The same
+  # source folder serves kedzierski-4w and kedzierski-6w (the loader reads the matching <4W|6W> folders).
+  method: manual
+  home: https://data.mendeley.com/datasets/j73s4z6mnv/1
+  layout: <surface>/<4W|6W>/<bag>.bag, or bagpy's <surface>/<4W|6W>/<bag>/ CSV folders
+  instructions: >-
+    Mendeley Data offers no stable direct file links. Open {home} in a browser, download the raw ROS 1 bags
+    (5.65 GB) and unpack them into {target} so that it holds <surface>/<4W|6W>/<bag>.bag (read with the
+    optional rosbags package, `pip install 'surfclass[rosbag]'`) or bagpy's <surface>/<4W|6W>/<bag>/ CSV folders;
+    then run `surfclass prepare {name} --source {target}`. Alternatively use the authors' processed export of
+    all 669 runs: repository https://github.com/lukasz-kedzierski/surface-classification, commit 92fbbae,
+    folder data/train_set (removed from the repository later); put its labels.json and csv/ into {target}.
