@@ -20,7 +20,7 @@ from surfclass.inference import WEIGHTS_FILE
 from surfclass.splits import SplitConfig
 from surfclass.training import TrainConfig, train
 from surfclass.training.data import window_data
-from surfclass.training.trainer import extended_limit, stops_early
+from surfclass.training.fit import extended_limit, stops_early
 from tests.datasets.borealtc_fixtures import write_borealtc_fixture
 
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 import os
 import time
 from collections.abc import Callable
@@ -16,7 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from torch import nn
@@ -35,15 +33,11 @@ from surfclass.splits.scaling import scaler_to_dict
 from surfclass.training.checkpoint import (
     clear_checkpoint,
     load_checkpoint,
-    optimizer_from_state,
-    optimizer_to_state,
-    prefixed,
     save_checkpoint,
-    unprefixed,
 )
 from surfclass.training.config import TrainConfig
 from surfclass.training.data import WindowData, window_data
-from surfclass.windows import WindowSet
+from surfclass.training.fit import FitState, Fitter, fit, pick_device, run_epoch
 
 CONFIG_FILE = "config.json"
 
@@ -53,66 +47,6 @@ class RunResult:
     path: Path
     status: str  # "trained", "resumed" or "complete" (found finished)
     metrics: dict[str, Any]
-
-
-def pick_device(requested: str) -> torch.device:
-    if requested == "cuda" and not torch.cuda.is_available():
-        raise ConfigError("device cuda was requested but CUDA is not available")
-    if requested == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(requested)
-
-
-def autocast(device: torch.device) -> torch.autocast:
-    """bf16 autocast on CUDA; plain fp32 (autocast disabled) on CPU."""
-    return torch.autocast(device_type=device.type, dtype=torch.bfloat16, enabled=device.type == "cuda")
-
-
-def run_epoch(
-    model: nn.Module,
-    windows: WindowSet,
-    batch_size: int,
-    device: torch.device,
-    optimizer: torch.optim.Optimizer | None = None,
-    seed: int | None = None,
-) -> tuple[float, np.ndarray]:
-    """One pass over `windows`: trains when an optimizer is given (shuffled with `seed`).
-
-    Returns the mean cross-entropy and the predicted class of every window (in window order when
-    not training).
-    """
-    training = optimizer is not None
-    model.train(training)
-    loss_fn = nn.CrossEntropyLoss(reduction="sum")
-    total, predictions = 0.0, []
-    with torch.set_grad_enabled(training):
-        for x, y in windows.batches(batch_size, shuffle=training, seed=seed):
-            inputs = torch.from_numpy(x).to(device, non_blocking=True)
-            targets = torch.from_numpy(y).to(device, non_blocking=True)
-            with autocast(device):
-                logits = model(inputs)
-                loss = loss_fn(logits.float(), targets)
-            if training:
-                optimizer.zero_grad(set_to_none=True)
-                (loss / len(y)).backward()
-                optimizer.step()
-            total += float(loss.detach())
-            predictions.append(logits.argmax(dim=1).cpu().numpy())
-    return total / max(len(windows), 1), np.concatenate(predictions) if predictions else np.empty(0, np.int64)
-
-
-def extended_limit(config: TrainConfig, epoch: int, max_epochs: int, best_epoch: int) -> int:
-    """The epoch limit after `epoch`: one extension by `extend_epochs` when the first round ends while the
-    validation loss is still improving (its best fell within the last `improving_window` epochs)."""
-    first_round_ends = epoch == max_epochs == config.epochs and config.extend_epochs > 0
-    if first_round_ends and epoch - best_epoch < config.improving_window:
-        return max_epochs + config.extend_epochs
-    return max_epochs
-
-
-def stops_early(config: TrainConfig, epoch: int, best_epoch: int) -> bool:
-    """Early stopping: `early_stopping` epochs without a better validation loss."""
-    return epoch - best_epoch >= config.early_stopping
 
 
 def run_directory(config: TrainConfig, workdir: str | Path | None) -> Path:
@@ -164,27 +98,13 @@ def train(
 
     torch.manual_seed(config.seed)
     model = create_model(config.model, len(data.features.columns), len(prepared.classes), seq_len, **params)
-    model.to(device)
-    optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.resolved_weight_decay)
-    scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(
-        optimizer, factor=config.plateau_factor, patience=config.plateau_patience, min_lr=config.min_lr
-    )
-    history: list[dict[str, Any]] = []
-    best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
-    best_loss, best_epoch, max_epochs = math.inf, 0, config.epochs
+    fitter = Fitter(model, config, device)
+    state = FitState(max_epochs=config.epochs)
     status = "trained"
     if checkpoint is not None:
-        tensors, state = checkpoint
-        model.load_state_dict(unprefixed("model", tensors))
-        best_state = unprefixed("best", tensors)
-        optimizer_from_state(optimizer, unprefixed("optim", tensors), state["optimizer"])
-        scheduler.load_state_dict(state["scheduler"])
-        torch.set_rng_state(tensors["rng.torch"])
-        history, best_loss, best_epoch = state["history"], state["best_loss"], state["best_epoch"]
-        max_epochs = state["max_epochs"]
+        state = fitter.restore(*checkpoint)
         status = "resumed"
 
-    epoch = len(history)
     started = time.perf_counter()
     with Progress(
         TextColumn("[bold]{task.description}"),
@@ -195,74 +115,40 @@ def train(
         disable=not progress,
         transient=True,
     ) as bar:
-        task = bar.add_task(f"{config.model} {config.features}", total=max_epochs, completed=epoch, stats="")
-        while epoch < max_epochs and not stops_early(config, epoch, best_epoch):
-            epoch += 1
-            epoch_start = time.perf_counter()
-            train_loss, _ = run_epoch(
-                model, data.windows["train"], config.batch_size, device, optimizer, seed=config.seed * 100_003 + epoch
+        task = bar.add_task(
+            f"{config.model} {config.features}", total=state.max_epochs, completed=state.epoch, stats=""
+        )
+
+        def after_epoch(record: dict[str, Any]) -> None:
+            tensors, extra = fitter.snapshot(state)
+            save_checkpoint(run_dir, state.epoch, tensors, extra)
+            write_history(run_dir, state.history)
+            stats = (
+                f"loss {record['train_loss']:.4f} val {record['val_loss']:.4f} "
+                f"acc {record['val_accuracy']:.3f} lr {record['lr']:.1e}"
             )
-            val_loss, val_pred = run_epoch(model, data.windows["val"], config.batch_size, device)
-            val_accuracy = float((val_pred == data.windows["val"].labels).mean())
-            scheduler.step(val_loss)
-            if val_loss < best_loss:
-                best_loss, best_epoch = val_loss, epoch
-                best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
-            extended = extended_limit(config, epoch, max_epochs, best_epoch)
-            if extended != max_epochs:
-                max_epochs = extended
-                bar.update(task, total=max_epochs)
-            record = {
-                "epoch": epoch,
-                "train_loss": train_loss,
-                "val_loss": val_loss,
-                "val_accuracy": val_accuracy,
-                "lr": optimizer.param_groups[0]["lr"],
-                "seconds": time.perf_counter() - epoch_start,
-            }
-            history.append(record)
-            optim_tensors, optim_state = optimizer_to_state(optimizer)
-            tensors = {
-                **prefixed("model", model.state_dict()),
-                **prefixed("best", best_state),
-                **prefixed("optim", optim_tensors),
-                "rng.torch": torch.get_rng_state(),
-            }
-            save_checkpoint(
-                run_dir,
-                epoch,
-                tensors,
-                {
-                    "history": history,
-                    "best_loss": best_loss,
-                    "best_epoch": best_epoch,
-                    "max_epochs": max_epochs,
-                    "optimizer": optim_state,
-                    "scheduler": scheduler.state_dict(),
-                },
-            )
-            write_history(run_dir, history)
-            stats = f"loss {train_loss:.4f} val {val_loss:.4f} acc {val_accuracy:.3f} lr {record['lr']:.1e}"
-            bar.update(task, completed=epoch, stats=stats)
+            bar.update(task, completed=state.epoch, total=state.max_epochs, stats=stats)
             if on_epoch is not None:
                 on_epoch(record)
 
-    model.load_state_dict(best_state)
+        fit(fitter, data.windows["train"], data.windows["val"], state, after_epoch)
+
+    model.load_state_dict(state.best_state)
     metrics = evaluate_windows(model, data, prepared.classes, config.batch_size, device)
     metrics["training"] = {
-        "epochs": epoch,
-        "best_epoch": best_epoch,
-        "best_val_loss": best_loss,
-        "extended": max_epochs > config.epochs,
-        "stopped_early": epoch < max_epochs,
+        "epochs": state.epoch,
+        "best_epoch": state.best_epoch,
+        "best_val_loss": state.best_loss,
+        "extended": state.max_epochs > config.epochs,
+        "stopped_early": state.epoch < state.max_epochs,
         "seconds_this_session": time.perf_counter() - started,
-        "seconds_total": sum(h["seconds"] for h in history),
+        "seconds_total": sum(h["seconds"] for h in state.history),
         "train_windows": len(data.windows["train"]),
         "parameters": sum(p.numel() for p in model.parameters()),
     }
     title = f"{config.dataset} {config.features} {config.model} ({config.split.protocol} protocol)"
     plot_confusion(metrics["test"]["confusion"], prepared.classes, run_dir / "confusion.png", title)
-    plot_curves(history, run_dir / "curves.png", title)
+    plot_curves(state.history, run_dir / "curves.png", title)
     write_json_atomic(run_dir / "metrics.json", metrics)
     save_bundle(run_dir, model.cpu(), bundle_meta(config, prepared, data, params, metrics))
     clear_checkpoint(run_dir)

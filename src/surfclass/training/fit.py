@@ -1,0 +1,184 @@
+"""The epoch loop shared by training and tuning: AdamW, plateau schedule on validation loss,
+early stopping, the paper's one-time extension, and the best-on-validation weights."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from surfclass.errors import ConfigError
+from surfclass.training.checkpoint import optimizer_from_state, optimizer_to_state, prefixed, unprefixed
+from surfclass.training.config import TrainConfig
+from surfclass.windows import WindowSet
+
+
+def pick_device(requested: str) -> torch.device:
+    if requested == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("device cuda was requested but CUDA is not available")
+    if requested == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(requested)
+
+
+def autocast(device: torch.device) -> torch.autocast:
+    """bf16 autocast on CUDA; plain fp32 (autocast disabled) on CPU."""
+    return torch.autocast(device_type=device.type, dtype=torch.bfloat16, enabled=device.type == "cuda")
+
+
+def run_epoch(
+    model: nn.Module,
+    windows: WindowSet,
+    batch_size: int,
+    device: torch.device,
+    optimizer: torch.optim.Optimizer | None = None,
+    seed: int | None = None,
+) -> tuple[float, np.ndarray]:
+    """One pass over `windows`: trains when an optimizer is given (shuffled with `seed`).
+
+    Returns the mean cross-entropy and the predicted class of every window (in window order when
+    not training).
+    """
+    training = optimizer is not None
+    model.train(training)
+    loss_fn = nn.CrossEntropyLoss(reduction="sum")
+    total, predictions = 0.0, []
+    with torch.set_grad_enabled(training):
+        for x, y in windows.batches(batch_size, shuffle=training, seed=seed):
+            inputs = torch.from_numpy(x).to(device, non_blocking=True)
+            targets = torch.from_numpy(y).to(device, non_blocking=True)
+            with autocast(device):
+                logits = model(inputs)
+                loss = loss_fn(logits.float(), targets)
+            if training:
+                optimizer.zero_grad(set_to_none=True)
+                (loss / len(y)).backward()
+                optimizer.step()
+            total += float(loss.detach())
+            predictions.append(logits.argmax(dim=1).cpu().numpy())
+    return total / max(len(windows), 1), np.concatenate(predictions) if predictions else np.empty(0, np.int64)
+
+
+def extended_limit(config: TrainConfig, epoch: int, max_epochs: int, best_epoch: int) -> int:
+    """The epoch limit after `epoch`: one extension by `extend_epochs` when the first round ends while the
+    validation loss is still improving (its best fell within the last `improving_window` epochs)."""
+    first_round_ends = epoch == max_epochs == config.epochs and config.extend_epochs > 0
+    if first_round_ends and epoch - best_epoch < config.improving_window:
+        return max_epochs + config.extend_epochs
+    return max_epochs
+
+
+def stops_early(config: TrainConfig, epoch: int, best_epoch: int) -> bool:
+    """Early stopping: `early_stopping` epochs without a better validation loss."""
+    return epoch - best_epoch >= config.early_stopping
+
+
+@dataclass
+class FitState:
+    """Progress of a fit: per-epoch records and the best-on-validation weights so far."""
+
+    max_epochs: int
+    history: list[dict[str, Any]] = field(default_factory=list)
+    best_state: dict[str, torch.Tensor] | None = None
+    best_loss: float = math.inf
+    best_epoch: int = 0
+
+    @property
+    def epoch(self) -> int:
+        return len(self.history)
+
+
+class Fitter:
+    """A model with its AdamW optimizer and ReduceLROnPlateau schedule (on validation loss)."""
+
+    def __init__(self, model: nn.Module, config: TrainConfig, device: torch.device) -> None:
+        self.model = model.to(device)
+        self.config = config
+        self.device = device
+        self.optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.resolved_weight_decay)
+        self.scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(
+            self.optimizer, factor=config.plateau_factor, patience=config.plateau_patience, min_lr=config.min_lr
+        )
+
+    def epoch(self, train: WindowSet, val: WindowSet, state: FitState) -> dict[str, Any]:
+        """Train one epoch, validate, step the schedule and update `state`; returns the epoch's record."""
+        began = time.perf_counter()
+        number = state.epoch + 1
+        train_loss, _ = run_epoch(
+            self.model,
+            train,
+            self.config.batch_size,
+            self.device,
+            self.optimizer,
+            seed=self.config.seed * 100_003 + number,
+        )
+        val_loss, val_pred = run_epoch(self.model, val, self.config.batch_size, self.device)
+        self.scheduler.step(val_loss)
+        if val_loss < state.best_loss or state.best_state is None:
+            state.best_loss, state.best_epoch = val_loss, number
+            state.best_state = {k: v.detach().clone() for k, v in self.model.state_dict().items()}
+        record = {
+            "epoch": number,
+            "train_loss": train_loss,
+            "val_loss": val_loss,
+            "val_accuracy": float((val_pred == val.labels).mean()) if len(val) else math.nan,
+            "lr": self.optimizer.param_groups[0]["lr"],
+            "seconds": time.perf_counter() - began,
+        }
+        state.history.append(record)
+        state.max_epochs = extended_limit(self.config, number, state.max_epochs, state.best_epoch)
+        return record
+
+    def snapshot(self, state: FitState) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+        """Everything needed to continue later: tensors (weights, optimizer, RNG) and JSON data."""
+        optim_tensors, optim_state = optimizer_to_state(self.optimizer)
+        tensors = {
+            **prefixed("model", self.model.state_dict()),
+            **prefixed("best", state.best_state),
+            **prefixed("optim", optim_tensors),
+            "rng.torch": torch.get_rng_state(),
+        }
+        extra = {
+            "history": state.history,
+            "best_loss": state.best_loss,
+            "best_epoch": state.best_epoch,
+            "max_epochs": state.max_epochs,
+            "optimizer": optim_state,
+            "scheduler": self.scheduler.state_dict(),
+        }
+        return tensors, extra
+
+    def restore(self, tensors: dict[str, torch.Tensor], extra: dict[str, Any]) -> FitState:
+        """Continue from a snapshot; returns the fit state it held."""
+        self.model.load_state_dict(unprefixed("model", tensors))
+        optimizer_from_state(self.optimizer, unprefixed("optim", tensors), extra["optimizer"])
+        self.scheduler.load_state_dict(extra["scheduler"])
+        torch.set_rng_state(tensors["rng.torch"])
+        return FitState(
+            max_epochs=extra["max_epochs"],
+            history=extra["history"],
+            best_state=unprefixed("best", tensors),
+            best_loss=extra["best_loss"],
+            best_epoch=extra["best_epoch"],
+        )
+
+
+def fit(
+    fitter: Fitter,
+    train: WindowSet,
+    val: WindowSet,
+    state: FitState,
+    after_epoch: Callable[[dict[str, Any]], None] | None = None,
+) -> FitState:
+    """Run epochs until the limit or early stopping; `after_epoch` sees each record (and may raise to stop)."""
+    while state.epoch < state.max_epochs and not stops_early(fitter.config, state.epoch, state.best_epoch):
+        record = fitter.epoch(train, val, state)
+        if after_epoch is not None:
+            after_epoch(record)
+    return state
