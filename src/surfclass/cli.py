@@ -261,6 +261,63 @@ def train_command(
     )
 
 
+@app.command("tune")
+@reports_errors
+def tune_command(
+    dataset: Annotated[str, typer.Argument(help="A prepared dataset.")],
+    model: Annotated[str, typer.Option(help="rnn, cnn, transformer or mamba.")],
+    features: Annotated[str, typer.Option(help="Feature set to tune on.")],
+    stage: Annotated[str, typer.Option(help="seq_len (window length) or params (hyper-parameters + lr).")] = "params",
+    seq_len: Annotated[int | None, typer.Option(help="Fixed window length for stage params.")] = None,
+    protocol: Annotated[str, typer.Option(help=f"Split protocol: {', '.join(PROTOCOLS)}.")] = "paper",
+    chunk_seconds: float = 10.0,
+    split_seed: int = 69,
+    trials: Annotated[int, typer.Option(help="Finished trials the study should hold.")] = 80,
+    epochs: Annotated[int, typer.Option(help="Epoch budget per trial (Hyperband max resource).")] = 20,
+    batch_size: int = 256,
+    train_stride: Annotated[int, typer.Option(help="Use every n-th proxy window.")] = 1,
+    seed: int = 0,
+    storage: Annotated[str | None, typer.Option(help="Optuna storage URL, or journal:FILE.")] = None,
+    jobs: Annotated[int, typer.Option(help="Worker processes on the study.")] = 1,
+    threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads per worker.")] = None,
+    workdir: WorkdirOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Tune a model on the proxy split with Optuna (TPE + Hyperband); write the best parameters as JSON."""
+    from surfclass.tuning import TuneConfig, tune
+
+    config = TuneConfig(
+        dataset=dataset,
+        model=model,
+        features=features,
+        stage=stage,
+        seq_len=seq_len,
+        split=SplitConfig(protocol=protocol, chunk_seconds=chunk_seconds, seed=split_seed),
+        trials=trials,
+        epochs=epochs,
+        batch_size=batch_size,
+        train_stride=train_stride,
+        seed=seed,
+        threads=threads,
+    )
+    result = tune(config, workdir=workdir, storage=storage, jobs=jobs)
+    summary = {
+        "study": result.study_name,
+        "storage": result.storage,
+        "best_value": result.best_value,
+        "best_params": result.best_params,
+        "completed": result.completed,
+        "pruned": result.pruned,
+        "best_params_file": str(result.best_path),
+    }
+    if as_json:
+        print_json(summary)
+        return
+    console.print(f"study {result.study_name}: {result.completed} complete, {result.pruned} pruned trials")
+    console.print(f"best proxy validation loss {result.best_value:.4f} with {result.best_params}")
+    console.print(f"best parameters written to {result.best_path} (use with `surfclass train --params`)")
+
+
 @app.command("evaluate")
 @reports_errors
 def evaluate_command(

@@ -1,0 +1,79 @@
+"""Tuning: trials on the proxy split, per-epoch reports, resume, both stages, several workers on one study."""
+
+import json
+
+import optuna
+import pytest
+
+from surfclass.datasets.store import PreparedDataset, prepare
+from surfclass.errors import ConfigError
+from surfclass.splits import SplitConfig
+from surfclass.tuning import TuneConfig, tune
+from surfclass.tuning.tuner import LR_RANGE, create_study, default_storage, seq_len_range
+from tests.datasets.borealtc_fixtures import write_borealtc_fixture
+
+SPLIT = SplitConfig(chunk_seconds=5.0)
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    root = tmp_path_factory.mktemp("tune")
+    prepare(
+        "borealtc",
+        source=write_borealtc_fixture(root / "src", runs_per_class=3, seconds=40),
+        workdir=root / "work",
+        progress=False,
+    )
+    return root / "work"
+
+
+def trials_of(config, storage):
+    return create_study(config, storage).get_trials(deepcopy=False)
+
+
+def test_params_stage_reports_every_epoch_and_resumes(workdir):
+    config = TuneConfig(dataset="borealtc", model="cnn", features="set_1", split=SPLIT, trials=4, epochs=4)
+    result = tune(config, workdir=workdir)
+    storage = default_storage(config, workdir)
+    trials = trials_of(config, storage)
+    assert len(trials) == 4 and result.completed + result.pruned == 4
+    for trial in trials:
+        assert LR_RANGE[0] <= trial.params["lr"] <= LR_RANGE[1]
+        assert trial.user_attrs["seq_len"] == 8  # the dataset default for cnn on pro
+        if trial.state == optuna.trial.TrialState.COMPLETE:
+            assert sorted(trial.intermediate_values) == [1, 2, 3, 4]
+            assert trial.value == pytest.approx(min(trial.intermediate_values.values()))
+    best = json.loads(result.best_path.read_text())
+    assert best["params"] == result.best_params and best["study"] == "borealtc-cnn-set_1-paper-params"
+    first = [(t.number, t.params) for t in trials]
+    resumed = tune(TuneConfig(**{**config.__dict__, "trials": 6}), workdir=workdir)
+    trials = trials_of(config, storage)
+    assert resumed.completed + resumed.pruned == 6
+    assert [(t.number, t.params) for t in trials[:4]] == first
+
+
+def test_seq_len_stage_searches_around_the_default(workdir):
+    config = TuneConfig(
+        dataset="borealtc", model="rnn", features="set_1", stage="seq_len", split=SPLIT, trials=3, epochs=3
+    )
+    result = tune(config, workdir=workdir)
+    low, high = seq_len_range(PreparedDataset.open("borealtc", workdir), "pro", "rnn")
+    assert (low, high) == (4, 14)  # default 7 rows at 6.5 Hz ≈ 1.1 s: 0.6 … 2.2 s
+    assert set(result.best_params) == {"seq_len"} and low <= result.best_params["seq_len"] <= high
+    assert json.loads(result.best_path.read_text())["seq_seconds"] == pytest.approx(result.best_params["seq_len"] / 6.5)
+
+
+def test_two_workers_share_one_journal_study(workdir, tmp_path):
+    storage = f"journal:{tmp_path / 'study.log'}"
+    config = TuneConfig(dataset="borealtc", model="cnn", features="set_2", split=SPLIT, trials=4, epochs=3, threads=1)
+    result = tune(config, workdir=workdir, storage=storage, jobs=2)
+    trials = trials_of(config, storage)
+    finished = [t for t in trials if t.state.is_finished()]
+    assert len(finished) >= 4 and result.completed + result.pruned == len(finished)
+    assert len({t.number for t in trials}) == len(trials)  # no duplicates
+    assert len({json.dumps(t.params, sort_keys=True) for t in trials}) == len(trials)
+
+
+def test_bad_stage():
+    with pytest.raises(ConfigError, match="unknown stage 'length'"):
+        TuneConfig(dataset="d", model="cnn", features="f", stage="length")
