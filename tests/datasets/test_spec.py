@@ -64,6 +64,26 @@ def test_end_to_end_prepare_split_windows(robot):
     assert info["views"]["imu"]["runs"] == 9 and set(info["feature_sets"]) == {"energy", "power", "energy_imu"}
 
 
+def test_a_spec_dataset_trains_and_evaluates_unchanged(robot):
+    prepared, _ = robot
+    from surfclass.evaluation.evaluate import evaluate_bundle
+    from surfclass.training import TrainConfig, train
+
+    workdir = prepared.path.parent.parent
+    config = TrainConfig(
+        dataset="fixture-robot",
+        model="cnn",
+        features="energy_imu",
+        epochs=2,
+        extend_epochs=0,
+        split=SplitConfig(chunk_seconds=2.0),
+        seq_len=25,
+    )
+    result = train(config, workdir=workdir, progress=False)
+    assert result.metrics["test"]["windows"] > 0
+    assert evaluate_bundle(result.path, workdir=workdir)["accuracy"] == result.metrics["test"]["accuracy"]
+
+
 def test_derived_features_equal_hand_computation(robot):
     prepared, source = robot
     raw = motors_of_first_run(source)
