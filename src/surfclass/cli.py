@@ -380,6 +380,122 @@ def fetch_command(
     console.print(f"next: surfclass prepare {dataset} --source {result.source}", soft_wrap=True)
 
 
+@app.command("predict")
+@reports_errors
+def predict_command(
+    bundle: Annotated[Path, typer.Argument(help="A bundle (run directory).")],
+    input_file: Annotated[
+        Path, typer.Option("--input", help="CSV of raw channels of the bundle's clock stream (the IMU of an imu view).")
+    ],
+    motors: Annotated[
+        Path | None, typer.Option(help="CSV of the motor stream, for bundles that read two streams (BorealTC imu).")
+    ] = None,
+    out: Annotated[Path | None, typer.Option(help="Predictions CSV, written atomically (default: stdout).")] = None,
+    hop: Annotated[int, typer.Option(help="Classify the windows ending at every hop-th row.")] = 1,
+    as_json: JsonOption = False,
+) -> None:
+    """Classify the windows of raw-channel CSV files: row and time of each window's last row, label, probabilities."""
+    from surfclass.inference import load
+    from surfclass.inference.predictor import read_csv_input, write_csv_atomic
+
+    predictor = load(bundle)
+    plan = predictor.inputs
+    frames = {plan.clock.name: read_csv_input(input_file)}
+    if len(plan.sources) > 2:
+        raise ConfigError(f"this bundle reads {plan.describe()}; use the Python API (predictor.predict_table)")
+    if len(plan.sources) == 2:
+        if motors is None:
+            raise ConfigError(f"this bundle reads {plan.describe()}: give the {plan.aligned[0].name} CSV with --motors")
+        frames[plan.aligned[0].name] = read_csv_input(motors)
+    elif motors is not None:
+        raise ConfigError(f"this bundle reads one stream, {plan.describe()}; --motors does not apply")
+    table = predictor.predict_table(frames, hop=hop)
+    if out is None:
+        if as_json:
+            print_json({"bundle": str(predictor.path), "windows": len(table), "predictions": table.to_dict("records")})
+        else:
+            sys.stdout.write(table.to_csv(index=False))
+        return
+    write_csv_atomic(table, out)
+    counts = {str(k): int(v) for k, v in table["label"].value_counts().items()}
+    if as_json:
+        print_json({"bundle": str(predictor.path), "out": str(out), "windows": len(table), "labels": counts})
+        return
+    console.print(f"{len(table)} windows → {out}; labels: {', '.join(f'{k} {v}' for k, v in counts.items()) or 'none'}")
+
+
+@app.command("export")
+@reports_errors
+def export_command(
+    bundle: Annotated[Path, typer.Argument(help="A bundle (run directory).")],
+    fmt: Annotated[str, typer.Option("--format", help="Export format: onnx.")] = "onnx",
+    out: Annotated[Path | None, typer.Option(help="Output file (default: <bundle>/model.onnx).")] = None,
+    opset: Annotated[int, typer.Option(help="ONNX opset (>= 17).")] = 17,
+    as_json: JsonOption = False,
+) -> None:
+    """Export a bundle's scaler, model and softmax as one ONNX graph; check it with onnxruntime when installed."""
+    from surfclass.inference import load
+    from surfclass.inference.onnx import OnnxPredictor, check_export, export_onnx
+
+    if fmt != "onnx":
+        raise ConfigError(f"unknown export format {fmt!r}; supported: onnx")
+    path = export_onnx(bundle, out, opset)
+    try:
+        check: dict[str, Any] | str = check_export(load(bundle), OnnxPredictor(path))
+    except ConfigError as exc:  # onnxruntime is not installed
+        check = str(exc)
+    if as_json:
+        print_json({"bundle": str(bundle), "out": str(path), "format": fmt, "opset": opset, "check": check})
+        return
+    console.print(f"exported {bundle} → {path} (ONNX opset {opset})")
+    if isinstance(check, dict):
+        console.print(
+            f"onnxruntime vs PyTorch on {check['windows']} synthetic windows: max |Δ logits| "
+            f"{check['max_abs_logits']:.2e}, max |Δ probabilities| {check['max_abs_probabilities']:.2e}"
+        )
+    else:
+        console.print(f"not checked: {check}")
+
+
+@bench_app.command("latency")
+@reports_errors
+def bench_latency_command(
+    bundle: Annotated[Path, typer.Argument(help="A bundle (run directory).")],
+    repeats: Annotated[int, typer.Option(help="Timed single-window calls per runtime.")] = 300,
+    batch_size: Annotated[int, typer.Option(help="Batch size of the throughput figure.")] = 256,
+    pushes: Annotated[int, typer.Option(help="Timed stream pushes per runtime.")] = 2000,
+    threads: Annotated[int, typer.Option(help="CPU threads of both runtimes.")] = 1,
+    as_json: JsonOption = False,
+) -> None:
+    """Single-window latency, throughput, parameters, MACs and streaming CPU share of a bundle."""
+    from surfclass.bench.latency import bench_latency
+
+    result = bench_latency(bundle, repeats=repeats, batch_size=batch_size, pushes=pushes, threads=threads)
+    if as_json:
+        print_json(result)
+        return
+    title = (
+        f"{result['model']} {result['features']} (L={result['seq_len']}, {result['channels']} channels): "
+        f"{result['parameters']:,} parameters, {result['macs_per_window']:,} MACs/window, {threads} thread(s)"
+    )
+    table = Table(
+        "runtime", "p50 ms", "p99 ms", f"windows/s @{batch_size}", "stream CPU ms/push", "% of a core", title=title
+    )
+    for r in result["runtimes"]:
+        table.add_row(
+            r["runtime"],
+            f"{r['latency_p50_ms']:.3f}",
+            f"{r['latency_p99_ms']:.3f}",
+            f"{r['windows_per_s']:,.0f}",
+            f"{r['cpu_ms_per_push']:.3f}",
+            f"{r['core_share_percent']:.2f} at {r['rate_hz']:g} Hz",
+        )
+    console.print(table)
+    console.print(f"MACs: {result['macs_counted']}")
+    if result["onnxruntime"] != "measured":
+        console.print(f"onnxruntime: {result['onnxruntime']}")
+
+
 @bench_app.command("windows")
 @reports_errors
 def bench_windows_command(

@@ -1,0 +1,180 @@
+"""ONNX export of a bundle and a predictor that runs it with onnxruntime (`pip install 'surfclass[onnx]'`).
+
+The exported graph maps unscaled feature windows `windows` (batch, seq_len, features), float32,
+with a dynamic batch axis, to `logits` and `probabilities` (batch, classes): the bundle's scaler,
+model and softmax in one graph. It is exported from the model in eval mode with the TorchScript
+exporter (`dynamo=False`), opset 17 by default, which handles all four models (GRU, Conv1d,
+TransformerEncoder, the pure-PyTorch Mamba2 path) without workarounds; `check_export` compares
+onnxruntime with PyTorch. The model file carries the bundle's metadata (bundle.json) and the sha256
+of its weights, so an `OnnxPredictor` needs the .onnx file only.
+"""
+
+from __future__ import annotations
+
+import importlib
+import io
+import json
+import os
+import tempfile
+import warnings
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from torch import nn
+
+from surfclass.errors import ConfigError
+from surfclass.inference.bundle import WEIGHTS_FILE, Predictor, bundle_dir, load
+from surfclass.inference.predictor import BasePredictor
+from surfclass.io import sha256_file
+
+ONNX_FILE = "model.onnx"
+DEFAULT_OPSET = 17
+INPUT = "windows"
+OUTPUTS = ("logits", "probabilities")
+META_KEY = "surfclass.bundle"
+WEIGHTS_KEY = "surfclass.weights_sha256"
+INSTALL_HINT = "pip install 'surfclass[onnx]'"
+
+
+def require(module: str, purpose: str) -> ModuleType:
+    """Import an optional module, or raise a ConfigError naming the extra that installs it."""
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ConfigError(f"{purpose} needs the {module} package: {INSTALL_HINT}") from None
+
+
+class ExportedModel(nn.Module):
+    """Unscaled feature windows → (logits, probabilities): the bundle's scaler, model and softmax."""
+
+    def __init__(self, predictor: Predictor) -> None:
+        super().__init__()
+        self.model = predictor.model.eval()
+        self.register_buffer("mean", torch.from_numpy(predictor.scaler.mean_.astype(np.float32)))
+        self.register_buffer("scale", torch.from_numpy(predictor.scaler.scale_.astype(np.float32)))
+
+    def forward(self, windows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(batch, seq_len, features) → logits and probabilities (batch, classes)."""
+        logits = self.model((windows - self.mean) / self.scale)
+        return logits, torch.softmax(logits, dim=-1)
+
+
+def synthetic_windows(predictor: BasePredictor, count: int, seed: int = 0) -> NDArray:
+    """Random float32 windows with the bundle's feature means and spreads (scaler statistics)."""
+    scaler = predictor.meta["scaler"]
+    mean, scale = np.asarray(scaler["mean"]), np.asarray(scaler["scale"])
+    noise = np.random.default_rng(seed).standard_normal((count, predictor.seq_len, len(mean)))
+    return (mean + scale * noise).astype(np.float32)
+
+
+def onnx_bytes(predictor: Predictor, opset: int = DEFAULT_OPSET) -> bytes:
+    """The serialised ONNX model of a PyTorch predictor, with the bundle metadata attached."""
+    onnx = require("onnx", "ONNX export")
+    if opset < DEFAULT_OPSET:
+        raise ConfigError(f"opset must be >= {DEFAULT_OPSET} (LayerNormalization, used by the models), got {opset}")
+    module = ExportedModel(predictor).eval()
+    example = torch.from_numpy(synthetic_windows(predictor, 2))
+    buffer = io.BytesIO()
+    with warnings.catch_warnings(), torch.no_grad():
+        warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation notice and tracer shape notes
+        torch.onnx.export(
+            module,
+            (example,),
+            buffer,
+            dynamo=False,
+            opset_version=opset,
+            input_names=[INPUT],
+            output_names=list(OUTPUTS),
+            dynamic_axes={name: {0: "batch"} for name in (INPUT, *OUTPUTS)},
+        )
+    model = onnx.load_from_string(buffer.getvalue())
+    weights = predictor.path / WEIGHTS_FILE if predictor.path is not None else None
+    properties = {META_KEY: json.dumps(predictor.meta)}
+    if weights is not None and weights.is_file():
+        properties[WEIGHTS_KEY] = sha256_file(weights)
+    for key, value in properties.items():
+        model.metadata_props.add(key=key, value=value)
+    model.doc_string = f"surfclass {predictor.meta['model']['name']} on {predictor.meta['features']['name']}"
+    return model.SerializeToString()
+
+
+def export_onnx(bundle: str | Path, out: str | Path | None = None, opset: int = DEFAULT_OPSET) -> Path:
+    """Export a bundle's model to ONNX (default `<bundle>/model.onnx`), written atomically; returns the path."""
+    predictor = load(bundle)
+    target = Path(out) if out is not None else bundle_dir(bundle) / ONNX_FILE
+    data = onnx_bytes(predictor, opset)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target
+
+
+class OnnxPredictor(BasePredictor):
+    """A bundle's exported model run by onnxruntime, with the same window, frame and stream API as `Predictor`."""
+
+    def __init__(self, model: bytes | str | Path, threads: int | None = None, path: Path | None = None) -> None:
+        ort = require("onnxruntime", "the ONNX runtime path")
+        options = ort.SessionOptions()
+        if threads is not None:
+            options.intra_op_num_threads = threads
+            options.inter_op_num_threads = 1
+        source = model if isinstance(model, bytes) else str(model)
+        self.session = ort.InferenceSession(source, sess_options=options, providers=["CPUExecutionProvider"])
+        properties = self.session.get_modelmeta().custom_metadata_map
+        if META_KEY not in properties:
+            raise ConfigError(f"{model if not isinstance(model, bytes) else 'the model'} was not exported by surfclass")
+        super().__init__(json.loads(properties[META_KEY]), path)
+        self.weights_sha256 = properties.get(WEIGHTS_KEY)
+
+    def _probabilities(self, windows: NDArray) -> NDArray:
+        return self.session.run([OUTPUTS[1]], {INPUT: windows})[0]
+
+    def logits(self, windows: NDArray) -> NDArray:
+        """Raw model outputs (batch, classes) of unscaled float32 feature windows (batch, seq_len, features)."""
+        return self.session.run([OUTPUTS[0]], {INPUT: self._check(windows).astype(np.float32)})[0]
+
+
+def load_onnx(path: str | Path, threads: int | None = None) -> OnnxPredictor:
+    """An onnxruntime predictor of a .onnx file, or of a bundle directory (or its bundle.json).
+
+    A bundle uses its `model.onnx` (see `surfclass export`) when present and made from its current
+    weights, else exports the model in memory. `threads`: onnxruntime intra-op threads (its default if None).
+    """
+    path = Path(path)
+    if path.suffix == ".onnx":
+        return OnnxPredictor(path, threads)
+    run_dir = bundle_dir(path)
+    exported = run_dir / ONNX_FILE
+    if exported.is_file():
+        predictor = OnnxPredictor(exported, threads, run_dir)
+        if predictor.weights_sha256 != sha256_file(run_dir / WEIGHTS_FILE):
+            raise ConfigError(f"{exported} was exported from other weights than {run_dir / WEIGHTS_FILE}; export again")
+        return predictor
+    return OnnxPredictor(onnx_bytes(load(run_dir)), threads, run_dir)
+
+
+def check_export(predictor: Predictor, exported: OnnxPredictor, windows: NDArray | None = None) -> dict[str, Any]:
+    """Largest absolute differences of onnxruntime's logits and probabilities from PyTorch's on `windows`.
+
+    Without `windows`, 256 synthetic ones drawn from the bundle's scaler statistics.
+    """
+    windows = synthetic_windows(predictor, 256) if windows is None else np.asarray(windows, dtype=np.float32)
+    with torch.inference_mode():
+        scaled = (windows - predictor.scaler.mean_.astype(np.float32)) / predictor.scaler.scale_.astype(np.float32)
+        logits = predictor.model(torch.from_numpy(scaled)).numpy()
+    probabilities = predictor.predict_windows_proba(windows)
+    return {
+        "windows": len(windows),
+        "max_abs_logits": float(np.abs(exported.logits(windows) - logits).max()),
+        "max_abs_probabilities": float(np.abs(exported.predict_windows_proba(windows) - probabilities).max()),
+    }

@@ -1,0 +1,226 @@
+"""The runtime-independent part of a predictor: feature windows, raw-channel frames and streams.
+
+Two ways in:
+
+- feature windows, (batch, seq_len, features) of the bundle's columns, already derived and unscaled:
+  `predict_windows` / `predict_windows_proba` (also `predict` / `predict_proba` given a plain array);
+- raw channels, one frame per input stream (a DataFrame, a structured array, or a 2-D array with
+  `columns=`): `predict` / `predict_proba` / `predict_table`, which derive the bundle's features
+  (`surfclass.inference.features`) and classify the windows ending at every `hop`-th row from
+  row seq_len − 1 on; `stream(hop)` does the same one sample at a time.
+
+Subclasses supply `_probabilities`, the model run (PyTorch in `surfclass.inference.bundle`,
+onnxruntime in `surfclass.inference.onnx`).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from surfclass.errors import ConfigError
+from surfclass.inference.features import TIME, FeatureFrame, InputPlan, compute_features, input_plan
+
+if TYPE_CHECKING:
+    from surfclass.inference.stream import StreamingPredictor
+
+#: windows per model call in batch prediction
+BATCH_SIZE = 4096
+
+
+class BasePredictor:
+    """Classifies windows of a bundle's features, or raw channels from which it derives them."""
+
+    def __init__(self, meta: dict[str, Any], path: Path | None = None) -> None:
+        self.meta = meta
+        self.path = path
+
+    @property
+    def classes(self) -> list[str]:
+        return list(self.meta["classes"])
+
+    @property
+    def feature_names(self) -> list[str]:
+        return list(self.meta["features"]["columns"])
+
+    @property
+    def seq_len(self) -> int:
+        return int(self.meta["seq_len"])
+
+    @property
+    def rate(self) -> float:
+        return float(self.meta["view"]["rate"])
+
+    @cached_property
+    def inputs(self) -> InputPlan:
+        """The raw input streams, their channels and the derived features (see `surfclass.inference.features`)."""
+        return input_plan(self.meta)
+
+    def _probabilities(self, windows: NDArray) -> NDArray:
+        """Class probabilities (batch, classes) of float32 raw feature windows (batch, seq_len, features)."""
+        raise NotImplementedError
+
+    # --- feature windows --------------------------------------------------------------------------------------
+
+    def _check(self, windows: Any) -> NDArray:
+        windows = np.asarray(windows)
+        if windows.ndim == 2:
+            windows = windows[None]
+        expected = (self.seq_len, len(self.feature_names))
+        if windows.ndim != 3 or windows.shape[1:] != expected:
+            raise ConfigError(
+                f"windows must have shape (batch, {expected[0]}, {expected[1]}) — seq_len × the bundle's columns "
+                f"{', '.join(self.feature_names)}; got {windows.shape}"
+            )
+        if not np.issubdtype(windows.dtype, np.floating):
+            raise ConfigError(f"windows must be floating point, got dtype {windows.dtype}")
+        return windows
+
+    def predict_windows_proba(self, windows: NDArray, batch_size: int = BATCH_SIZE) -> NDArray:
+        """Class probabilities (batch, classes) of unscaled feature windows (batch, seq_len, features) or one window."""
+        windows = self._check(windows)
+        out = [
+            self._probabilities(np.ascontiguousarray(windows[begin : begin + batch_size], dtype=np.float32))
+            for begin in range(0, len(windows), batch_size)
+        ]
+        return np.concatenate(out) if out else np.empty((0, len(self.classes)), dtype=np.float32)
+
+    def predict_windows(self, windows: NDArray) -> NDArray:
+        """Class names of unscaled feature windows."""
+        return np.asarray(self.classes)[self.predict_windows_proba(windows).argmax(axis=1)]
+
+    # --- raw channels -------------------------------------------------------------------------------------------
+
+    def features(
+        self, data: Any = None, /, *, columns: Sequence[str] | Mapping[str, Sequence[str]] | None = None, **streams: Any
+    ) -> FeatureFrame:
+        """The bundle's feature channels computed from raw input: one frame, or one per stream by name.
+
+        A single-stream bundle takes `data`; a multi-stream one (e.g. BorealTC `imu` view) takes each
+        stream by keyword (`imu=..., motors=...`) or `data` as a mapping {stream: frame}. `columns`
+        names the columns of plain 2-D arrays: a list for `data`, or a mapping {stream: list}.
+        """
+        plan = self.inputs
+        if isinstance(data, Mapping):
+            if streams:
+                raise ConfigError("give the streams either as a mapping or as keywords, not both")
+            streams = dict(data)
+        elif data is not None:
+            if streams or len(plan.sources) > 1:
+                raise ConfigError(
+                    f"this bundle reads {plan.describe()}: pass each stream by name, e.g. "
+                    f"{', '.join(f'{s.name}=...' for s in plan.sources)}"
+                )
+            streams = {plan.clock.name: data}
+        if columns is None:
+            named: dict[str, Sequence[str]] = {}
+        elif isinstance(columns, Mapping):
+            named = dict(columns)
+        else:
+            if len(plan.sources) > 1:
+                raise ConfigError("with several streams, columns= must map each stream name to its column names")
+            named = {plan.clock.name: columns}
+        return compute_features(plan, streams, named)
+
+    def _frame_windows(self, frame: FeatureFrame, hop: int) -> tuple[NDArray, NDArray]:
+        """The windows (n, seq_len, features) ending at rows seq_len−1, seq_len−1+hop, … and those rows.
+
+        The windows are a strided view of the feature rows (no copy); batches are copied as they are classified.
+        """
+        if not (isinstance(hop, int | np.integer) and hop >= 1):
+            raise ConfigError(f"hop must be an integer >= 1, got {hop!r}")
+        length = len(frame.values)
+        if length < self.seq_len:
+            empty = np.empty((0, self.seq_len, frame.values.shape[1]), dtype=np.float32)
+            return empty, np.empty(0, dtype=np.int64)
+        windows = np.lib.stride_tricks.sliding_window_view(frame.values, self.seq_len, axis=0)[::hop]
+        return windows.transpose(0, 2, 1), np.arange(self.seq_len - 1, length, hop)
+
+    def _is_windows(self, data: Any, columns: Any, streams: dict[str, Any]) -> bool:
+        return isinstance(data, np.ndarray) and data.dtype.names is None and columns is None and not streams
+
+    def predict_proba(
+        self,
+        data: Any = None,
+        /,
+        *,
+        columns: Sequence[str] | Mapping[str, Sequence[str]] | None = None,
+        hop: int = 1,
+        **streams: Any,
+    ) -> NDArray:
+        """Class probabilities (windows, classes) of raw input (see `features`); a plain array is feature windows."""
+        if self._is_windows(data, columns, streams):
+            return self.predict_windows_proba(data)
+        windows, _ = self._frame_windows(self.features(data, columns=columns, **streams), hop)
+        return self.predict_windows_proba(windows)
+
+    def predict(
+        self,
+        data: Any = None,
+        /,
+        *,
+        columns: Sequence[str] | Mapping[str, Sequence[str]] | None = None,
+        hop: int = 1,
+        **streams: Any,
+    ) -> NDArray:
+        """Class names per window of raw input (see `features`); a plain array is feature windows."""
+        probabilities = self.predict_proba(data, columns=columns, hop=hop, **streams)
+        return np.asarray(self.classes)[probabilities.argmax(axis=1)]
+
+    def predict_table(
+        self,
+        data: Any = None,
+        /,
+        *,
+        columns: Sequence[str] | Mapping[str, Sequence[str]] | None = None,
+        hop: int = 1,
+        **streams: Any,
+    ) -> pd.DataFrame:
+        """One row per window of raw input: `row` and `time` of its last row, `label`, and `p_<class>` columns.
+
+        `row` indexes the clock stream's input; `time` is left out when that input had no time column.
+        """
+        frame = self.features(data, columns=columns, **streams)
+        windows, ends = self._frame_windows(frame, hop)
+        probabilities = self.predict_windows_proba(windows)
+        table = {"row": frame.rows[ends]}
+        if frame.time is not None:
+            table[TIME] = frame.time[ends]
+        table["label"] = np.asarray(self.classes, dtype=object)[probabilities.argmax(axis=1)]
+        table.update({f"p_{name}": probabilities[:, k] for k, name in enumerate(self.classes)})
+        return pd.DataFrame(table)
+
+    def stream(self, hop: int = 1) -> StreamingPredictor:
+        """A streaming predictor: push raw samples one at a time, get a prediction every `hop` rows."""
+        from surfclass.inference.stream import StreamingPredictor
+
+        return StreamingPredictor(self, hop=hop)
+
+
+def write_csv_atomic(table: pd.DataFrame, path: Path) -> None:
+    """Write a table as CSV to a temporary file beside `path`, then rename it into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", newline="") as handle:
+            table.to_csv(handle, index=False)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_csv_input(path: Path) -> pd.DataFrame:
+    """A CSV file of raw channels as a DataFrame; a ConfigError when it cannot be read."""
+    try:
+        return pd.read_csv(path)
+    except (OSError, ValueError) as exc:  # missing file, unreadable or malformed CSV (pandas' errors are ValueErrors)
+        raise ConfigError(f"cannot read {path}: {exc}") from None
