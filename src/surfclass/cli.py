@@ -186,7 +186,11 @@ def split_command(
 
 
 def read_params(path: Path | None) -> dict[str, Any]:
-    """A JSON or YAML mapping of hyper-parameters (model parameters and optionally lr/weight_decay/batch_size)."""
+    """Hyper-parameters from JSON/YAML: a plain mapping, or a tuning result (`<study>.best.json`).
+
+    Besides model parameters it may hold lr, weight_decay, batch_size and seq_len (a tuning result
+    carries the window length it was tuned with).
+    """
     if path is None:
         return {}
     import yaml
@@ -197,7 +201,9 @@ def read_params(path: Path | None) -> dict[str, Any]:
         raise ConfigError(f"cannot read parameters file {path}: {exc}") from None
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: expected a mapping of parameter names to values")
-    return raw.get("params", raw) if isinstance(raw.get("params"), dict) else raw
+    if isinstance(raw.get("params"), dict):  # a tuning result
+        return {**raw["params"], **({"seq_len": raw["seq_len"]} if "seq_len" in raw else {})}
+    return raw
 
 
 @app.command("train")
@@ -229,6 +235,8 @@ def train_command(
 
     hyper = read_params(params)
     training_keys = {k: hyper.pop(k) for k in ("lr", "weight_decay", "batch_size") if k in hyper}
+    tuned_seq_len = hyper.pop("seq_len", None)
+    seq_len = seq_len or tuned_seq_len
     if lr is not None:
         training_keys["lr"] = lr
     if batch_size is not None:

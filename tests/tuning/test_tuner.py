@@ -1,6 +1,7 @@
 """Tuning: trials on the proxy split, per-epoch reports, resume, both stages, several workers on one study."""
 
 import json
+from pathlib import Path
 
 import optuna
 import pytest
@@ -77,3 +78,37 @@ def test_two_workers_share_one_journal_study(workdir, tmp_path):
 def test_bad_stage():
     with pytest.raises(ConfigError, match="unknown stage 'length'"):
         TuneConfig(dataset="d", model="cnn", features="f", stage="length")
+
+
+def test_train_reads_a_tuning_result(workdir):
+    from typer.testing import CliRunner
+
+    from surfclass.cli import app
+
+    config = TuneConfig(dataset="borealtc", model="cnn", features="set_1", split=SPLIT, trials=2, epochs=3)
+    result = tune(config, workdir=workdir)
+    args = [
+        "train",
+        "borealtc",
+        "--model",
+        "cnn",
+        "--features",
+        "set_1",
+        "--chunk-seconds",
+        "5",
+        "--epochs",
+        "1",
+        "--extend-epochs",
+        "0",
+        "--params",
+        str(result.best_path),
+        "--workdir",
+        str(workdir),
+        "--json",
+    ]
+    out = CliRunner().invoke(app, args)
+    assert out.exit_code == 0, out.output
+    bundle = json.loads((Path(json.loads(out.stdout)["run"]) / "bundle.json").read_text())
+    tuned = {k: v for k, v in result.best_params.items() if k != "lr"}
+    assert {k: bundle["model"]["params"][k] for k in tuned} == tuned
+    assert bundle["train_config"]["lr"] == result.best_params["lr"] and bundle["seq_len"] == 8
