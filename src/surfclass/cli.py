@@ -26,6 +26,12 @@ console = Console()
 F = TypeVar("F", bound=Callable[..., Any])
 
 JsonOption = Annotated[bool, typer.Option("--json", help="Machine-readable output on stdout.")]
+PreparedArgument = Annotated[str, typer.Argument(help="A prepared dataset.")]
+ModelOption = Annotated[str, typer.Option(help="rnn, cnn, transformer or mamba.")]
+FeaturesOption = Annotated[str, typer.Option(help="Feature set (see `surfclass info`).")]
+ProtocolOption = Annotated[str, typer.Option(help=f"Split protocol: {', '.join(PROTOCOLS)}.")]
+ChunkSecondsOption = Annotated[float, typer.Option(help="Chunk duration of the paper protocol (s).")]
+SplitSeedOption = Annotated[int, typer.Option(help="Seed of the split.")]
 WorkdirOption = Annotated[
     Path | None, typer.Option(help="Work directory (default: $SURFCLASS_WORKDIR or ./surfclass-work).")
 ]
@@ -106,7 +112,7 @@ def prepare_command(
 @app.command("info")
 @reports_errors
 def info_command(
-    dataset: Annotated[str, typer.Argument(help="A prepared dataset.")],
+    dataset: PreparedArgument,
     workdir: WorkdirOption = None,
     as_json: JsonOption = False,
 ) -> None:
@@ -139,11 +145,11 @@ def info_command(
 @app.command("split")
 @reports_errors
 def split_command(
-    dataset: Annotated[str, typer.Argument(help="A prepared dataset.")],
+    dataset: PreparedArgument,
     view: Annotated[str | None, typer.Option(help="View to split (default: the view of --features).")] = None,
     features: Annotated[str | None, typer.Option(help="Feature set whose view is split.")] = None,
-    protocol: Annotated[str, typer.Option(help=f"One of: {', '.join(PROTOCOLS)}.")] = "paper",
-    chunk_seconds: Annotated[float, typer.Option(help="Chunk duration (paper protocol).")] = 10.0,
+    protocol: ProtocolOption = "paper",
+    chunk_seconds: ChunkSecondsOption = 10.0,
     test_fraction: float = 0.2,
     val_fraction: Annotated[float, typer.Option(help="Validation share of the non-test part.")] = 0.2,
     proxy_fraction: Annotated[float, typer.Option(help="Tuning proxy share of the non-test part (paper).")] = 0.4,
@@ -209,12 +215,12 @@ def read_params(path: Path | None) -> dict[str, Any]:
 @app.command("train")
 @reports_errors
 def train_command(
-    dataset: Annotated[str, typer.Argument(help="A prepared dataset.")],
-    model: Annotated[str, typer.Option(help="rnn, cnn, transformer or mamba.")],
-    features: Annotated[str, typer.Option(help="Feature set (see `surfclass info`).")],
-    protocol: Annotated[str, typer.Option(help=f"Split protocol: {', '.join(PROTOCOLS)}.")] = "paper",
-    chunk_seconds: Annotated[float, typer.Option(help="Chunk duration of the paper protocol.")] = 10.0,
-    split_seed: Annotated[int, typer.Option(help="Seed of the split.")] = 69,
+    dataset: PreparedArgument,
+    model: ModelOption,
+    features: FeaturesOption,
+    protocol: ProtocolOption = "paper",
+    chunk_seconds: ChunkSecondsOption = 10.0,
+    split_seed: SplitSeedOption = 69,
     seq_len: Annotated[int | None, typer.Option(help="Window length in rows (default: the dataset's).")] = None,
     params: Annotated[Path | None, typer.Option(help="JSON/YAML file of hyper-parameters.")] = None,
     epochs: Annotated[int, typer.Option(help="First round of epochs.")] = 150,
@@ -272,14 +278,14 @@ def train_command(
 @app.command("tune")
 @reports_errors
 def tune_command(
-    dataset: Annotated[str, typer.Argument(help="A prepared dataset.")],
-    model: Annotated[str, typer.Option(help="rnn, cnn, transformer or mamba.")],
-    features: Annotated[str, typer.Option(help="Feature set to tune on.")],
+    dataset: PreparedArgument,
+    model: ModelOption,
+    features: FeaturesOption,
     stage: Annotated[str, typer.Option(help="seq_len (window length) or params (hyper-parameters + lr).")] = "params",
     seq_len: Annotated[int | None, typer.Option(help="Fixed window length for stage params.")] = None,
-    protocol: Annotated[str, typer.Option(help=f"Split protocol: {', '.join(PROTOCOLS)}.")] = "paper",
-    chunk_seconds: float = 10.0,
-    split_seed: int = 69,
+    protocol: ProtocolOption = "paper",
+    chunk_seconds: ChunkSecondsOption = 10.0,
+    split_seed: SplitSeedOption = 69,
     trials: Annotated[int, typer.Option(help="Finished trials the study should hold.")] = 80,
     epochs: Annotated[int, typer.Option(help="Epoch budget per trial (Hyperband max resource).")] = 20,
     batch_size: int = 256,
