@@ -122,8 +122,8 @@ def test_spline_alignment_option(tmp_path):
 def test_derive_energy_features_at_rest_uses_the_equal_weight_limit():
     motors = pd.DataFrame({"curL": [0.59], "curR": [0.61], "velL": [0.0], "velR": [0.0]})
     derived = derive_energy_features(motors, get_dataset("borealtc"))
-    assert derived["Ke1"].iloc[0] == pytest.approx(0.6 / 1.35)
-    assert derived["powerL"].iloc[0] == 0.0
+    assert derived["Ke1"][0] == pytest.approx(0.6 / 1.35)
+    assert derived["powerL"][0] == 0.0
 
 
 def test_prepare_from_a_copy_of_the_real_layout(tmp_path, data_root):

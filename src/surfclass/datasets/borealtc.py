@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike, NDArray
 
 from surfclass.datasets.base import RunSource, check_table, read_csv
 from surfclass.datasets.definition import DatasetDefinition
@@ -21,22 +23,24 @@ DERIVED_COLUMNS = ["Ke1", "movedir", "powerL", "powerR"]
 RUN_FILE = re.compile(r"^(pro|imu)_(\d+)\.csv$")
 
 
-def derive_energy_features(motors: pd.DataFrame, definition: DatasetDefinition) -> pd.DataFrame:
-    """Ke1, movedir (yaw rate from wheel speeds) and per-side electrical power from curL/R and velL/R."""
+def derive_energy_features(motors: Mapping[str, ArrayLike], definition: DatasetDefinition) -> dict[str, NDArray]:
+    """Ke1, movedir (yaw rate from wheel speeds) and per-side electrical power from curL/R and velL/R.
+
+    `motors` is any mapping of column to values (a DataFrame, or plain arrays when streaming).
+    """
     c = definition.constant
-    currents = motors[["curL", "curR"]].to_numpy(np.float64)
-    shaft_speed = motors[["velL", "velR"]].to_numpy(np.float64) / c("wheel_radius") * c("gear_ratio")
-    voltages = motor_voltage(currents, shaft_speed, c("armature_resistance"), c("back_emf_constant"))
-    power = electrical_power(currents, voltages)
-    return pd.DataFrame(
-        {
-            "Ke1": ke1(currents, voltages, c("no_load_current")),
-            "movedir": yaw_rate(motors["velL"], motors["velR"], c("effective_track")),
-            "powerL": power[:, 0],
-            "powerR": power[:, 1],
-        },
-        index=motors.index,
+    currents = np.column_stack([np.asarray(motors["curL"], np.float64), np.asarray(motors["curR"], np.float64)])
+    speeds = np.column_stack([np.asarray(motors["velL"], np.float64), np.asarray(motors["velR"], np.float64)])
+    voltages = motor_voltage(
+        currents, speeds / c("wheel_radius") * c("gear_ratio"), c("armature_resistance"), c("back_emf_constant")
     )
+    power = electrical_power(currents, voltages)
+    return {
+        "Ke1": ke1(currents, voltages, c("no_load_current")),
+        "movedir": yaw_rate(speeds[:, 0], speeds[:, 1], c("effective_track")),
+        "powerL": power[:, 0],
+        "powerR": power[:, 1],
+    }
 
 
 class BorealTCLoader:
@@ -89,7 +93,7 @@ class BorealTCLoader:
         pro = check_table(
             read_csv(pro_file, run.name), file=pro_file, run=run.name, columns=PRO_COLUMNS, time_column="time"
         )
-        tables = {"pro": pd.concat([pro, derive_energy_features(pro, definition)], axis=1)}
+        tables = {"pro": pd.concat([pro, pd.DataFrame(derive_energy_features(pro, definition))], axis=1)}
         if "imu" not in run.files:
             return tables
         imu_file = run.files["imu"]
@@ -104,5 +108,5 @@ class BorealTCLoader:
             raise DataError("IMU and motor streams do not overlap in time", file=imu_file, run=run.name)
         held = align(method, pro_time, pro[PRO_COLUMNS].to_numpy(), imu["time"].to_numpy())
         motors = pd.DataFrame(held, columns=PRO_COLUMNS)
-        tables["imu"] = pd.concat([imu, motors, derive_energy_features(motors, definition)], axis=1)
+        tables["imu"] = pd.concat([imu, motors, pd.DataFrame(derive_energy_features(motors, definition))], axis=1)
         return tables

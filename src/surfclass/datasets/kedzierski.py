@@ -9,11 +9,13 @@ the export) and `robot_omega` are recomputed from the per-wheel columns.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike, NDArray
 
 from surfclass.datasets.base import RunSource, check_table, read_csv
 from surfclass.datasets.definition import DatasetDefinition
@@ -40,11 +42,14 @@ def surface_lookup(definition: DatasetDefinition) -> dict[str, str]:
     return lookup
 
 
-def derive_wheel_features(grid: pd.DataFrame, definition: DatasetDefinition) -> pd.DataFrame:
-    """estimated_power.k = load·speed (eq. 2), side means of power and robot_omega (right − left speed)."""
+def derive_wheel_features(grid: Mapping[str, ArrayLike], definition: DatasetDefinition) -> dict[str, NDArray]:
+    """estimated_power.k = load·speed (eq. 2), side means of power and robot_omega (right − left speed).
+
+    `grid` is any mapping of column to values (a DataFrame, or plain arrays when streaming).
+    """
     wheels = range(1, definition.loader_options["wheels"] + 1)
-    load = grid[[f"wheel_load.{k}" for k in wheels]].to_numpy()
-    speed = grid[[f"wheel_angular_velocity.{k}" for k in wheels]].to_numpy()
+    load = np.column_stack([np.asarray(grid[f"wheel_load.{k}"], np.float64) for k in wheels])
+    speed = np.column_stack([np.asarray(grid[f"wheel_angular_velocity.{k}"], np.float64) for k in wheels])
     power = mechanical_power(load, speed)
     left = [k - 1 for k in definition.constant("left_wheels")]
     right = [k - 1 for k in definition.constant("right_wheels")]
@@ -52,7 +57,7 @@ def derive_wheel_features(grid: pd.DataFrame, definition: DatasetDefinition) -> 
     derived["mean_power_left"] = side_mean(power, left)
     derived["mean_power_right"] = side_mean(power, right)
     derived["robot_omega"] = side_mean(speed, right) - side_mean(speed, left)
-    return pd.DataFrame(derived, index=grid.index)
+    return derived
 
 
 class KedzierskiExportLoader:
@@ -130,4 +135,4 @@ class KedzierskiExportLoader:
             sample_time, samples = sample_points(time, values)
             grid.update(zip(names, linear(sample_time, samples, grid_time).T, strict=True))
         frame = pd.DataFrame(grid)
-        return {"imu": pd.concat([frame, derive_wheel_features(frame, definition)], axis=1)}
+        return {"imu": pd.concat([frame, pd.DataFrame(derive_wheel_features(frame, definition))], axis=1)}

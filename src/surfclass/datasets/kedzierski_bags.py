@@ -210,7 +210,7 @@ def process_bag(
         columns = [f"{prefix}.{k}" for k in range(1, wheels + 1)]
         grid.update(zip(columns, linear(servo_time - start_time, values, grid_time).T, strict=True))
     frame = pd.DataFrame(grid)
-    return pd.concat([frame, derive_wheel_features(frame, definition)], axis=1)
+    return pd.concat([frame, pd.DataFrame(derive_wheel_features(frame, definition))], axis=1)
 
 
 def rosbags_highlevel() -> Any:

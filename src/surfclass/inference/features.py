@@ -104,11 +104,6 @@ class InputPlan:
         return " and ".join(parts)
 
 
-def frame_columns(frame: pd.DataFrame) -> Columns:
-    """A derived-feature frame as {column: float64 array}."""
-    return {str(c): frame[c].to_numpy(np.float64) for c in frame.columns}
-
-
 def _needed(features: Sequence[str], derivations: Sequence[Derivation]) -> tuple[list[Derivation], set[str]]:
     """The derivations the features need (in order) and the raw channels they and the features read."""
     wanted = set(features)
@@ -135,7 +130,7 @@ def _borealtc_plan(definition: DatasetDefinition, view: str, features: tuple[str
     derivation = Derivation(
         inputs=tuple(BOREALTC_PRO),
         outputs=tuple(BOREALTC_DERIVED),
-        compute=lambda columns: frame_columns(derive_energy_features(pd.DataFrame(columns), definition)),
+        compute=lambda columns: derive_energy_features(columns, definition),
     )
     _check_known(features, {*BOREALTC_PRO, *BOREALTC_IMU, *BOREALTC_DERIVED}, definition.name)
     derivations, raw = _needed(features, [derivation])
@@ -157,7 +152,7 @@ def _kedzierski_plan(definition: DatasetDefinition, view: str, features: tuple[s
     derivation = Derivation(
         inputs=tuple(servo),
         outputs=tuple(outputs),
-        compute=lambda columns: frame_columns(derive_wheel_features(pd.DataFrame(columns), definition)),
+        compute=lambda columns: derive_wheel_features(columns, definition),
     )
     _check_known(features, {*KEDZIERSKI_IMU, *servo, *outputs}, definition.name)
     derivations, raw = _needed(features, [derivation])
