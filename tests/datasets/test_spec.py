@@ -123,6 +123,21 @@ def test_hold_alignment_is_causal(robot):
     assert 0.3 <= imu.frame["time"].iloc[0] < 0.3 + 1 / 50
 
 
+def test_hold_takes_a_sample_at_its_own_instant(robot):
+    """Motor (ms) and IMU (µs) stamps of the same instant stay equal: hold takes that motor sample."""
+    prepared, source = robot
+    folder = source / "carpet" / "2024-05-01_0"
+    motor_ns = pd.read_csv(folder / "motors.csv")["t_ms"].to_numpy() * 10**6
+    imu_ns = pd.read_csv(folder / "imu.csv")["stamp_us"].to_numpy() * 10**3
+    imu, motors = prepared.view("imu"), prepared.view("motors")
+    imu_rows, motor_rows = imu.frame[imu.run == 0], motors.frame[motors.run == 0]
+    kept_imu_ns = imu_ns[imu_ns >= motor_ns[0]][: len(imu_rows)]  # IMU rows before the first motor sample are dropped
+    ties = np.flatnonzero(np.isin(kept_imu_ns, motor_ns))
+    assert len(ties) > 50
+    motor_of = np.searchsorted(motor_ns, kept_imu_ns[ties])
+    np.testing.assert_array_equal(imu_rows["curL"].to_numpy()[ties], motor_rows["curL"].to_numpy()[motor_of])
+
+
 def test_uniform_view_interpolates_linearly(tmp_path):
     source = write_robot_logs(tmp_path / "logs", runs=2, seconds=6.0)
     spec = robot_spec(source=source)

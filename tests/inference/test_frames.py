@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from fractions import Fraction
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -166,15 +164,14 @@ def test_spec_dataset_streams_in_seconds_with_canonical_names(tmp_path):
     assert predictor.inputs.sources[1].columns == ("curL", "curR", "velL", "velR")  # no torque: not needed
     folder = source / "carpet" / "2024-05-01_0"
     streams = prepared.definition.loader_options["streams"]
-    frames, starts = {}, {}
-    for name, ticks in (("motors", 1000), ("imu", 10**6)):
+    frames, nanoseconds = {}, {}
+    for name, ns_per_tick in (("motors", 10**6), ("imu", 10**3)):  # ms and µs stamps
         raw = pd.read_csv(folder / f"{name}.csv")
-        stamps = raw[streams[name]["time"]].to_numpy()
-        starts[name] = Fraction(int(stamps[0]), ticks)
-        renamed = raw.rename(columns={c["source"]: k for k, c in streams[name]["columns"].items()})
-        frames[name] = renamed.assign(time=(stamps - stamps[0]) / ticks)
-    for name, frame in frames.items():  # the loader's clock: seconds from the run's earliest sample
-        frame["time"] += float(starts[name] - min(starts.values()))
+        nanoseconds[name] = raw[streams[name]["time"]].to_numpy().astype(np.int64) * ns_per_tick
+        frames[name] = raw.rename(columns={c["source"]: k for k, c in streams[name]["columns"].items()})
+    origin = min(int(ns[0]) for ns in nanoseconds.values())
+    for name, frame in frames.items():  # the loader's clock: seconds from the run's earliest sample, exact ties
+        frame["time"] = (nanoseconds[name] - origin) / 1e9
     start, stop = run_rows(prepared, "imu", "carpet/2024-05-01_0")
     expected = prepared.view("imu").array(predictor.feature_names)[start:stop]
     np.testing.assert_array_equal(predictor.features(**frames).values, expected)

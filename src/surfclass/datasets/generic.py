@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -44,14 +43,26 @@ LOADER = "spec"
 
 @dataclass
 class StreamData:
-    """One stream of one run: times (s from `start`), canonical columns and its rate."""
+    """One stream of one run: timestamps, canonical columns and its rate."""
 
     file: Path
-    #: its first timestamp (s, exact) on the clock the run's streams share
-    start: Fraction
-    time: NDArray
+    #: timestamps: int64 nanoseconds for integer stamps (exact, so ties between streams stay ties),
+    #: else float seconds as read
+    stamps: NDArray
     values: dict[str, NDArray]
     rate: float
+    #: seconds from the run's earliest sample over all streams (set by `load_run`)
+    time: NDArray | None = None
+
+    @property
+    def first_ns(self) -> int:
+        first = self.stamps[0]
+        return int(first) if self.stamps.dtype == np.int64 else round(float(first) * 1e9)
+
+    def seconds_from(self, origin_ns: int) -> NDArray:
+        if self.stamps.dtype == np.int64:
+            return (self.stamps - origin_ns) / 1e9
+        return self.stamps - origin_ns / 1e9
 
 
 def open_spec(path: str | Path, source: str | Path | None = None) -> tuple[DatasetDefinition, SpecLoader, Path]:
@@ -86,6 +97,14 @@ def open_spec(path: str | Path, source: str | Path | None = None) -> tuple[Datas
         loader_options={**spec.record(), "rates": rates},
     )
     return definition, loader, source_dir
+
+
+def stamps(raw_time: NDArray, per_second: int) -> NDArray:
+    """Integer stamps (ms, us or ns counts, Unix time included) as exact int64 nanoseconds; fractional
+    ones as float seconds."""
+    if np.all(raw_time == np.round(raw_time)):
+        return np.round(raw_time).astype(np.int64) * (1_000_000_000 // per_second)
+    return raw_time / per_second
 
 
 def stream_rate(stream: Stream, runs: list[RunSource], source: Path) -> dict[str, Any]:
@@ -277,9 +296,9 @@ class SpecLoader:
         """Tables of the views whose streams this run has; streams are read once and shared by the views."""
         rates = definition.loader_options["rates"]
         data = {name: self._read(self.spec.streams[name], run, rates[name]) for name in rates if name in run.files}
-        origin = min((stream.start for stream in data.values()), default=Fraction(0))
+        origin = min((stream.first_ns for stream in data.values()), default=0)
         for stream in data.values():
-            stream.time = stream.time + float(stream.start - origin)
+            stream.time = stream.seconds_from(origin)
         return {
             view.name: self._view(view, data, run, definition)
             for view in self.spec.views.values()
@@ -289,9 +308,9 @@ class SpecLoader:
     def _read(self, stream: Stream, run: RunSource, rate: dict[str, Any]) -> StreamData:
         """A stream's file, checked, in seconds and canonical units; its median step must match its rate.
 
-        Times are taken relative to the first one before they are scaled to seconds, and the first one is
-        kept exact, so that large absolute timestamps (e.g. Unix time in ms) keep their steps, and samples
-        of two streams at the same instant stay at the same time (hold takes a sample at its own time).
+        Integer timestamps are kept as int64 nanoseconds, so that large absolute ones (e.g. Unix time in
+        ms) keep their steps and samples of two streams at the same instant stay at exactly the same time
+        (hold takes a sample at its own time).
         """
         path = run.files[stream.name]
         sources = list(dict.fromkeys(c.source for c in stream.columns.values()))
@@ -311,8 +330,7 @@ class SpecLoader:
                 column=stream.time,
             )
         values = {name: table[c.source].to_numpy() * c.scale for name, c in stream.columns.items()}
-        start = Fraction(raw_time[0]) / per_second
-        return StreamData(file=path, start=start, time=time, values=values, rate=rate["rate"])
+        return StreamData(file=path, stamps=stamps(raw_time, per_second), values=values, rate=rate["rate"])
 
     def _view(
         self, view: ViewPlan, data: dict[str, StreamData], run: RunSource, definition: DatasetDefinition
