@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 from sklearn.preprocessing import StandardScaler
 
 from surfclass.datasets.definition import FeatureSet
@@ -12,6 +13,39 @@ from surfclass.errors import ConfigError
 from surfclass.splits import Split, SplitConfig, get_split
 from surfclass.splits.scaling import fit_scaler, scale
 from surfclass.windows import WindowSet
+
+
+@dataclass
+class ScaledData:
+    """One feature set of a view, standardised with the rows of one split role only."""
+
+    prepared: PreparedDataset
+    view: View
+    features: FeatureSet
+    split: Split
+    scaler: StandardScaler
+    data: np.ndarray
+
+    def windows(self, role: str, seq_len: int, stride: int = 1) -> WindowSet:
+        """The windows of a role; a ConfigError when its chunks are all shorter than the window."""
+        windows = WindowSet(self.data, self.view.labels, self.split.segments(role), seq_len, stride)
+        if len(windows) == 0:
+            raise ConfigError(
+                f"no {role} windows of {seq_len} rows in {self.prepared.name}/{self.view.name}: its chunks are "
+                f"shorter than the window; use longer chunks (--chunk-seconds) or a shorter --seq-len"
+            )
+        return windows
+
+
+def scaled_data(
+    prepared: PreparedDataset, feature_set: str, split_config: SplitConfig, fit_role: str = "train"
+) -> ScaledData:
+    """The feature set's columns of its view, scaled with a StandardScaler fitted on `fit_role` rows."""
+    view, features = prepared.feature_view(feature_set)
+    split = get_split(prepared, view.name, split_config)
+    raw = view.array(features.columns)
+    scaler = fit_scaler(raw, split.rows(fit_role))
+    return ScaledData(prepared, view, features, split, scaler, scale(scaler, raw))
 
 
 @dataclass
@@ -38,19 +72,6 @@ def window_data(
 
     `strides` keeps every n-th window of a role (default: every window).
     """
-    strides = strides or {}
-    view, features = prepared.feature_view(feature_set)
-    split = get_split(prepared, view.name, split_config)
-    raw = view.array(features.columns)
-    scaler = fit_scaler(raw, split.rows(roles[0]))
-    data = scale(scaler, raw)
-    windows = {
-        role: WindowSet(data, view.labels, split.segments(role), seq_len, strides.get(role, 1)) for role in roles
-    }
-    for role, window_set in windows.items():
-        if len(window_set) == 0:
-            raise ConfigError(
-                f"no {role} windows of {seq_len} rows in {prepared.name}/{view.name}: its chunks are shorter than "
-                f"the window; use longer chunks (--chunk-seconds) or a shorter --seq-len"
-            )
-    return WindowData(view, features, split, scaler, seq_len, windows)
+    scaled = scaled_data(prepared, feature_set, split_config, fit_role=roles[0])
+    windows = {role: scaled.windows(role, seq_len, (strides or {}).get(role, 1)) for role in roles}
+    return WindowData(scaled.view, scaled.features, scaled.split, scaled.scaler, seq_len, windows)

@@ -28,7 +28,7 @@ from surfclass.models import create_model, default_params, sample_params, search
 from surfclass.paths import resolve_workdir
 from surfclass.splits import SplitConfig
 from surfclass.training.config import TrainConfig
-from surfclass.training.data import window_data
+from surfclass.training.data import scaled_data
 from surfclass.training.fit import FitState, Fitter, fit, pick_device
 
 STAGES = ("seq_len", "params")
@@ -108,6 +108,7 @@ def objective_factory(config: TuneConfig, workdir: str | Path | None):
     low, high = seq_len_range(prepared, view_name, config.model)
     rate = prepared.manifest["views"][view_name]["rate"]
     device = pick_device(config.device)
+    scaled = scaled_data(prepared, config.features, config.split, fit_role="proxy_train")  # once per study
 
     def objective(trial: optuna.Trial) -> float:
         if config.threads:
@@ -121,17 +122,11 @@ def objective_factory(config: TuneConfig, workdir: str | Path | None):
             lr = trial.suggest_float("lr", *LR_RANGE, log=True)
         trial.set_user_attr("seq_len", seq_len)
         trial.set_user_attr("seq_seconds", seq_len / rate)
-        data = window_data(
-            prepared,
-            config.features,
-            config.split,
-            seq_len,
-            roles=("proxy_train", "proxy_val"),
-            strides={"proxy_train": config.train_stride, "proxy_val": config.train_stride},
-        )
+        proxy_train = scaled.windows("proxy_train", seq_len, config.train_stride)
+        proxy_val = scaled.windows("proxy_val", seq_len, config.train_stride)
         torch.manual_seed(config.seed + trial.number)
         try:
-            model = create_model(config.model, len(data.features.columns), len(prepared.classes), seq_len, **params)
+            model = create_model(config.model, len(scaled.features.columns), len(prepared.classes), seq_len, **params)
         except ConfigError as exc:  # e.g. a CNN too deep for the window: not a valid point of the space
             trial.set_user_attr("invalid", str(exc))
             raise optuna.TrialPruned(str(exc)) from None
@@ -153,9 +148,7 @@ def objective_factory(config: TuneConfig, workdir: str | Path | None):
             if trial.should_prune():
                 raise optuna.TrialPruned(f"pruned at epoch {record['epoch']}")
 
-        state = fit(
-            fitter, data.windows["proxy_train"], data.windows["proxy_val"], FitState(max_epochs=config.epochs), report
-        )
+        state = fit(fitter, proxy_train, proxy_val, FitState(max_epochs=config.epochs), report)
         return state.best_loss
 
     return objective
