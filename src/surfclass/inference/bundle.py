@@ -15,11 +15,11 @@ from typing import Any
 
 import numpy as np
 import torch
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load_file
 
 from surfclass.errors import ConfigError
 from surfclass.inference.predictor import BasePredictor
-from surfclass.io import read_json, write_json_atomic
+from surfclass.io import read_json, save_tensors_atomic, write_json_atomic
 from surfclass.models import create_model
 from surfclass.splits.scaling import scaler_from_dict
 
@@ -35,9 +35,7 @@ def library_versions() -> dict[str, str]:
 
 def save_bundle(run_dir: Path, model: torch.nn.Module, meta: dict[str, Any]) -> None:
     """Write the weights, then bundle.json (written last: its presence marks a complete bundle)."""
-    tmp = run_dir / f".{WEIGHTS_FILE}.tmp"
-    save_file({k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}, str(tmp))
-    tmp.replace(run_dir / WEIGHTS_FILE)
+    save_tensors_atomic(run_dir / WEIGHTS_FILE, model.state_dict())
     write_json_atomic(run_dir / BUNDLE_FILE, {"format": FORMAT_VERSION, **meta, "versions": library_versions()})
 
 

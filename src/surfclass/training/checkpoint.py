@@ -6,14 +6,13 @@ complete, so a run killed at any moment resumes from its last completed epoch.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load_file
 
-from surfclass.io import read_json, write_json_atomic
+from surfclass.io import read_json, save_tensors_atomic, write_json_atomic
 
 STATE_FILE = "checkpoint.json"
 
@@ -21,9 +20,7 @@ STATE_FILE = "checkpoint.json"
 def save_checkpoint(run_dir: Path, epoch: int, tensors: dict[str, torch.Tensor], state: dict[str, Any]) -> None:
     """Write the tensors of `epoch`, then point checkpoint.json at them; drop older tensor files."""
     name = f"checkpoint-e{epoch:04d}.safetensors"
-    tmp = run_dir / f".{name}.tmp"
-    save_file({k: v.detach().cpu().contiguous() for k, v in tensors.items()}, str(tmp))
-    os.replace(tmp, run_dir / name)
+    save_tensors_atomic(run_dir / name, tensors)
     write_json_atomic(run_dir / STATE_FILE, {**state, "epoch": epoch, "tensors": name})
     for old in run_dir.glob("checkpoint-e*.safetensors"):
         if old.name != name:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import csv
 import io
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,7 +24,7 @@ from surfclass.errors import ConfigError
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.plots import plot_confusion, plot_curves
 from surfclass.inference.bundle import BUNDLE_FILE, save_bundle
-from surfclass.io import read_json, write_json_atomic
+from surfclass.io import read_json, write_json_atomic, write_text_atomic
 from surfclass.models import create_model, default_params
 from surfclass.paths import resolve_workdir
 from surfclass.progress import STDERR
@@ -194,6 +193,4 @@ def write_history(run_dir: Path, history: list[dict[str, Any]]) -> None:
     writer = csv.DictWriter(text, fieldnames=list(history[0]))
     writer.writeheader()
     writer.writerows(history)
-    tmp = run_dir / ".history.csv.tmp"
-    tmp.write_text(text.getvalue())
-    os.replace(tmp, run_dir / "history.csv")
+    write_text_atomic(run_dir / "history.csv", text.getvalue())
