@@ -59,6 +59,7 @@ from surfclass import __version__
 from surfclass.datasets import get_dataset
 from surfclass.datasets.definition import DatasetDefinition
 from surfclass.errors import ConfigError, DataError
+from surfclass.io import replacing
 from surfclass.paths import DATA_ENV
 from surfclass.progress import STDERR
 
@@ -436,15 +437,8 @@ class Downloader:
 
 def write_member(source: IO[bytes], path: Path) -> None:
     """Copy an archive member to `path` through a temporary file beside it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as out:
-            shutil.copyfileobj(source, out, CHUNK_BYTES)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with replacing(path, suffix=".part") as tmp, open(tmp, "wb") as out:
+        shutil.copyfileobj(source, out, CHUNK_BYTES)
 
 
 def unpack_archive(archive: Path, target: Path, prefix: str = "") -> list[str]:

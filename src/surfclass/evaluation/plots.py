@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
@@ -12,13 +11,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from surfclass.io import replacing
+
 
 def save_figure(figure: plt.Figure, path: Path) -> None:
     """Save atomically (temporary file, then rename) and close the figure."""
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    figure.savefig(tmp, dpi=120, bbox_inches="tight")
+    with replacing(path, suffix=".png") as tmp:
+        figure.savefig(tmp, dpi=120, bbox_inches="tight")
     plt.close(figure)
-    os.replace(tmp, path)
 
 
 def plot_confusion(confusion: list[list[int]], classes: list[str], path: Path, title: str) -> None:

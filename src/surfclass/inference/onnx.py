@@ -14,8 +14,6 @@ from __future__ import annotations
 import importlib
 import io
 import json
-import os
-import tempfile
 import warnings
 from pathlib import Path
 from types import ModuleType
@@ -29,7 +27,7 @@ from torch import nn
 from surfclass.errors import ConfigError
 from surfclass.inference.bundle import WEIGHTS_FILE, Predictor, bundle_dir, load
 from surfclass.inference.predictor import BasePredictor
-from surfclass.io import sha256_file
+from surfclass.io import replacing, sha256_file
 
 ONNX_FILE = "model.onnx"
 DEFAULT_OPSET = 17
@@ -107,15 +105,8 @@ def export_onnx(bundle: str | Path, out: str | Path | None = None, opset: int = 
     predictor = load(bundle)
     target = Path(out) if out is not None else bundle_dir(bundle) / ONNX_FILE
     data = onnx_bytes(predictor, opset)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with replacing(target) as tmp:
+        tmp.write_bytes(data)
     return target
 
 

@@ -15,8 +15,6 @@ onnxruntime in `surfclass.inference.onnx`).
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from functools import cached_property
 from pathlib import Path
@@ -28,6 +26,7 @@ from numpy.typing import NDArray
 
 from surfclass.errors import ConfigError
 from surfclass.inference.features import TIME, FeatureFrame, InputPlan, compute_features, input_plan
+from surfclass.io import replacing
 
 if TYPE_CHECKING:
     from surfclass.inference.stream import StreamingPredictor
@@ -207,15 +206,8 @@ class BasePredictor:
 
 def write_csv_atomic(table: pd.DataFrame, path: Path) -> None:
     """Write a table as CSV to a temporary file beside `path`, then rename it into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as handle:
-            table.to_csv(handle, index=False)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with replacing(path) as tmp:
+        table.to_csv(tmp, index=False)
 
 
 def read_csv_input(path: Path) -> pd.DataFrame:
