@@ -52,6 +52,8 @@ class TuneConfig:
     seed: int = 0
     threads: int | None = None
     device: str = "auto"
+    #: appended to the study name, so studies of several budgets can share one storage
+    tag: str = ""
 
     def __post_init__(self) -> None:
         if self.stage not in STAGES:
@@ -62,7 +64,8 @@ class TuneConfig:
 
     @property
     def study_name(self) -> str:
-        return f"{self.dataset}-{self.model}-{self.features}-{self.split.protocol}-{self.stage}"
+        name = f"{self.dataset}-{self.model}-{self.features}-{self.split.protocol}-{self.stage}"
+        return f"{name}-{self.tag}" if self.tag else name
 
 
 @dataclass
