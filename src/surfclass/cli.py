@@ -332,6 +332,64 @@ def tune_command(
     console.print(f"best parameters written to {result.best_path} (use with `surfclass train --params`)")
 
 
+def split_list(text: str | None) -> tuple[str, ...] | None:
+    return tuple(part.strip() for part in text.split(",") if part.strip()) if text else None
+
+
+@app.command("reproduce")
+@reports_errors
+def reproduce_command(
+    dataset: PreparedArgument,
+    budget: Annotated[str, typer.Option(help="paper (80x20 tuning, 150+150 epochs), fast or smoke.")] = "fast",
+    protocol: Annotated[str, typer.Option(help="Comma-separated protocols: paper, runs.")] = "paper",
+    seeds: Annotated[int, typer.Option(help="Training seeds per cell (mean ± std).")] = 1,
+    models: Annotated[str | None, typer.Option(help="Comma-separated models (default: the four deep ones).")] = None,
+    sets: Annotated[str | None, typer.Option(help="Comma-separated feature sets (default: the paper's rows).")] = None,
+    results: Annotated[Path, typer.Option(help="Folder of the tables and plots.")] = Path("results"),
+    chunk_seconds: ChunkSecondsOption = 10.0,
+    split_seed: SplitSeedOption = 69,
+    threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
+    jobs: Annotated[int, typer.Option(help="Tuning worker processes per study.")] = 1,
+    workdir: WorkdirOption = None,
+) -> None:
+    """Tune, train and evaluate every cell of a dataset's paper table; skip finished cells; write the tables."""
+    from surfclass.progress import STDERR
+    from surfclass.reproduce import DEEP_MODELS, ReproduceConfig, Reproduction, get_budget, write_report
+
+    config = ReproduceConfig(
+        dataset=dataset,
+        budget=get_budget(budget),
+        protocols=split_list(protocol) or (),
+        seeds=seeds,
+        models=split_list(models) or DEEP_MODELS,
+        feature_sets=split_list(sets),
+        chunk_seconds=chunk_seconds,
+        split_seed=split_seed,
+        threads=threads,
+        jobs=jobs,
+    )
+    reproduction = Reproduction(config, workdir)
+    total = reproduction.pending()
+    console.print(f"{dataset}: {total} step(s) to compute under the {budget} budget")
+    done = 0
+
+    def report(label: str, record: dict[str, Any]) -> None:
+        nonlocal done
+        done += 1
+        runs = record.get("runs")
+        result = (
+            f"test accuracy {sum(r['test_accuracy'] for r in runs) / len(runs):.4f}"
+            if runs
+            else (f"window {record['seq_len']} rows ({record['seq_seconds']:.2f} s)")
+        )
+        STDERR.print(f"[{done}/{total}] {label}: {result} ({record['wall_seconds']:.0f} s)")
+
+    reproduction.on_step = report
+    reproduction.run()
+    paths = write_report(reproduction, results)
+    console.print(f"table: {paths['md']} (also {paths['csv'].name}, {paths['json'].name} and plots)")
+
+
 @app.command("evaluate")
 @reports_errors
 def evaluate_command(

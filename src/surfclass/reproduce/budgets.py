@@ -1,0 +1,55 @@
+"""Named compute budgets of `surfclass reproduce`: tuning trials/epochs, training schedule, window stride.
+
+The stride is given in seconds of data so that one budget means the same on 6.5 Hz and 100 Hz
+views: training and tuning use one window every `stride_seconds` (at least every row); the test
+set always uses every window.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from surfclass.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How much compute a reproduction may spend per cell."""
+
+    name: str
+    seq_len_trials: int
+    seq_len_epochs: int
+    params_trials: int
+    params_epochs: int
+    epochs: int
+    extend_epochs: int
+    early_stopping: int
+    improving_window: int
+    stride_seconds: float
+    batch_size: int = 256
+
+    def stride(self, rate: float) -> int:
+        """Rows between consecutive training windows on a view sampled at `rate` Hz."""
+        return max(1, math.floor(self.stride_seconds * rate + 1e-9))
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+BUDGETS: dict[str, Budget] = {
+    # the paper's budget (§III-B): 80 trials x 20 epochs per study, 150 (+150) training epochs, every window
+    "paper": Budget("paper", 80, 20, 80, 20, 150, 150, 20, 10, 0.0),
+    # fits the BorealTC table (24 cells) into well under two hours on two CPU cores
+    "fast": Budget("fast", 6, 6, 8, 6, 30, 30, 8, 5, 0.3),
+    # minutes for a whole table: checks that every step runs, not what the models can do
+    "smoke": Budget("smoke", 2, 3, 2, 3, 3, 0, 3, 3, 1.0),
+}
+
+
+def get_budget(name: str) -> Budget:
+    try:
+        return BUDGETS[name]
+    except KeyError:
+        raise ConfigError(f"unknown budget {name!r}; expected one of {', '.join(BUDGETS)}") from None

@@ -1,0 +1,358 @@
+"""The reproduction's tables (`table.md`, `.csv`, `.json`) and plots, laid out like the paper's tables."""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import platform
+import statistics
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import torch
+
+from surfclass import __version__
+from surfclass.evaluation.plots import plot_confusion, save_figure
+from surfclass.io import read_json, write_json_atomic, write_text_atomic
+from surfclass.paths import resolve_workdir
+from surfclass.reproduce.runner import Reproduction, is_deep
+
+MODEL_TITLES = {
+    "rnn": "RNN",
+    "cnn": "CNN",
+    "mamba": "Mamba",
+    "transformer": "Transf.",
+    "gbm": "GBM",
+    "minirocket": "MiniRocket",
+}
+PROTOCOL_TEXT = {
+    "paper": "paper chunk split ({chunk:g}-s chunks of each run, stratified 80/20 train/test, split seed {seed})",
+    "runs": "run-level split (whole runs to train/validation/test, stratified, split seed {seed}; no run shared)",
+}
+CSV_FIELDS = [
+    "protocol", "features", "model", "accuracy_mean", "accuracy_std", "seeds", "paper_accuracy",
+    "beats_authors_best", "val_accuracy_mean", "macro_f1_mean", "seq_len", "seq_seconds", "lr",
+    "tune_seconds", "train_seconds", "seconds", "wall_seconds",
+]  # fmt: skip
+
+
+def git_commit() -> str:
+    """The source checkout's commit (with `+dirty` for uncommitted changes), or `unknown`."""
+    folder = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short=10", "HEAD"], cwd=folder, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--", "."], cwd=folder.parent, capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return f"{commit}+dirty" if dirty else commit
+
+
+def summarise_cell(record: dict[str, Any], reference_value: float | None, authors_best: float | None) -> dict[str, Any]:
+    accuracies = [r["test_accuracy"] for r in record["runs"]]
+    mean = statistics.fmean(accuracies)
+    tune_seconds = record["tuning"]["seconds"] if record["tuning"] else 0.0
+    return {
+        "protocol": record["protocol"],
+        "features": record["features"],
+        "model": record["model"],
+        "accuracy_mean": mean,
+        "accuracy_std": statistics.stdev(accuracies) if len(accuracies) > 1 else 0.0,
+        "seeds": len(accuracies),
+        "paper_accuracy": reference_value,
+        "beats_authors_best": authors_best is not None and mean > authors_best,
+        "val_accuracy_mean": statistics.fmean(r["val_accuracy"] for r in record["runs"]),
+        "macro_f1_mean": statistics.fmean(r["test_macro_f1"] for r in record["runs"]),
+        "seq_len": record["seq_len"],
+        "seq_seconds": record["seq_seconds"],
+        "lr": record["lr"] if is_deep(record["model"]) else None,
+        "tune_seconds": tune_seconds,
+        "train_seconds": record["seconds"] - tune_seconds,
+        "seconds": record["seconds"],
+        "wall_seconds": record["wall_seconds"],
+    }
+
+
+def header(reproduction: Reproduction, summary: list[dict[str, Any]], stage1: list[dict[str, Any]]) -> dict[str, Any]:
+    config, budget = reproduction.config, reproduction.config.budget
+    strides = {view: budget.stride(reproduction.prepared.view(view).rate) for view in reproduction.plan.representative}
+    stage1_seconds = sum(r["wall_seconds"] for r in stage1)
+    return {
+        "dataset": config.dataset,
+        "table": reproduction.reference.table if reproduction.reference else None,
+        "protocols": sorted({row["protocol"] for row in summary}, key=["paper", "runs"].index),
+        "budget": budget.to_dict(),
+        "train_stride_rows": strides,
+        "seeds": config.seeds,
+        "split_seed": config.split_seed,
+        "chunk_seconds": config.chunk_seconds,
+        "data_fingerprint": reproduction.prepared.fingerprint,
+        "surfclass_version": __version__,
+        "commit": git_commit(),
+        "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} CPUs, torch {torch.__version__}",
+        "threads": config.threads,
+        "seconds_stage1": stage1_seconds,
+        "seconds_cells": sum(row["wall_seconds"] for row in summary),
+        "seconds_total": stage1_seconds + sum(row["wall_seconds"] for row in summary),
+    }
+
+
+def accuracy_text(row: dict[str, Any] | None, bold_allowed: bool = True) -> str:
+    if row is None:
+        return "–"
+    text = f"{row['accuracy_mean']:.4f}"
+    if row["seeds"] > 1:
+        text += f" ± {row['accuracy_std']:.4f}"
+    return f"**{text}**" if row["beats_authors_best"] and bold_allowed else text
+
+
+def mean_or_none(values: list[float | None]) -> float | None:
+    present = [v for v in values if v is not None]
+    return statistics.fmean(present) if present and len(present) == len(values) else None
+
+
+def fmt(value: float | None, digits: int = 4) -> str:
+    return "–" if value is None else f"{value:.{digits}f}"
+
+
+def protocol_section(reproduction: Reproduction, protocol: str, rows: list[dict[str, Any]]) -> list[str]:
+    """The accuracy table of one protocol, then its time table."""
+    plan, reference = reproduction.plan, reproduction.reference
+    with_paper = reference is not None and protocol == "paper"
+    deep = [m for m in plan.models if is_deep(m)]
+    baselines = [m for m in plan.models if not is_deep(m)]
+    cell = {(r["features"], r["model"]): r for r in rows}
+    head = ["Feature set", *(MODEL_TITLES.get(m, m) for m in deep), "Mean", "Best"]
+    head += [f"{MODEL_TITLES.get(m, m)} (wall)" for m in baselines]
+    lines = [f"## {protocol} protocol", "", PROTOCOL_TEXT[protocol].format(
+        chunk=reproduction.config.chunk_seconds, seed=reproduction.config.split_seed), ""]  # fmt: skip
+    if with_paper:
+        lines += ["Each cell: our test accuracy (the paper's value).", ""]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for features in plan.sets:
+        ours = [cell.get((features, m)) for m in deep]
+        values = [r["accuracy_mean"] if r else None for r in ours]
+        texts = [accuracy_text(r, with_paper) for r in ours]
+        mean, best = mean_or_none(values), max((v for v in values if v is not None), default=None)
+        paper = [reference.value(features, m) for m in deep] if with_paper else []
+        if with_paper:
+            texts = [f"{t} ({fmt(p)})" for t, p in zip(texts, paper, strict=True)]
+            mean_text = f"{fmt(mean)} ({fmt(mean_or_none(paper))})"
+            best_text = f"{fmt(best)} ({fmt(reference.best(features))})"
+        else:
+            mean_text, best_text = fmt(mean), fmt(best)
+        extra = []
+        for model in baselines:
+            row = cell.get((features, model))
+            extra.append("–" if row is None else f"{accuracy_text(row, with_paper)} ({row['wall_seconds']:.0f} s)")
+        lines.append(f"| {features} | " + " | ".join([*texts, mean_text, best_text, *extra]) + " |")
+    means = []
+    for model in [*deep]:
+        ours = mean_or_none([cell[(f, model)]["accuracy_mean"] if (f, model) in cell else None for f in plan.sets])
+        text = fmt(ours)
+        if with_paper:
+            text += f" ({fmt(mean_or_none([reference.value(f, model) for f in plan.sets]))})"
+        means.append(text)
+    base_means = [
+        fmt(mean_or_none([cell[(f, m)]["accuracy_mean"] if (f, m) in cell else None for f in plan.sets]))
+        for m in baselines
+    ]
+    lines.append("| Mean | " + " | ".join([*means, "", "", *base_means]) + " |")
+    if with_paper:
+        lines += [
+            "",
+            f"Bold: above the original authors' best, {reference.authors_best:.4f} ({reference.authors_best_source}),"
+            " the paper's bolding rule.",
+        ]
+    lines += [
+        "",
+        f"Wall time per cell, {protocol} protocol (seconds: stage-2 tuning, training of every seed, test):",
+        "",
+    ]
+    head = ["Feature set", *(MODEL_TITLES.get(m, m) for m in plan.models), "Sum"]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for features in plan.sets:
+        seconds = [cell[(features, m)]["wall_seconds"] if (features, m) in cell else None for m in plan.models]
+        total = sum(s for s in seconds if s is not None)
+        lines.append(f"| {features} | " + " | ".join([*(fmt(s, 0) for s in seconds), f"{total:.0f}"]) + " |")
+    return lines
+
+
+def goals(reproduction: Reproduction, rows: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The paper-protocol comparison: best model per set and per-model means against the paper's."""
+    reference = reproduction.reference
+    paper_rows = [r for r in rows if r["protocol"] == "paper" and is_deep(r["model"])]
+    if reference is None or not paper_rows:
+        return None
+    plan = reproduction.plan
+    deep = [m for m in plan.models if is_deep(m)]
+    cell = {(r["features"], r["model"]): r["accuracy_mean"] for r in paper_rows}
+    per_set = {}
+    for features in plan.sets:
+        ours = [cell[(features, m)] for m in deep if (features, m) in cell]
+        if len(ours) == len(deep) and reference.best(features) is not None:
+            per_set[features] = {"ours": max(ours), "paper": reference.best(features)}
+    per_model = {}
+    for model in deep:
+        ours = [cell.get((f, model)) for f in plan.sets]
+        paper = [reference.value(f, model) for f in plan.sets]
+        if None not in ours and None not in paper:
+            per_model[model] = {"ours": statistics.fmean(ours), "paper": statistics.fmean(paper)}
+    return {
+        "best_per_set": per_set,
+        "sets_at_or_above_paper": sum(v["ours"] >= v["paper"] for v in per_set.values()),
+        "model_means": per_model,
+        "models_at_or_above_paper": sum(v["ours"] >= v["paper"] for v in per_model.values()),
+    }
+
+
+def markdown(
+    reproduction: Reproduction, meta: dict[str, Any], rows: list[dict[str, Any]], stage1: list[dict[str, Any]]
+) -> str:
+    budget = meta["budget"]
+    title = reproduction.prepared.definition.title
+    table = f" — {meta['table']} of the paper" if meta["table"] else ""
+    strides = ", ".join(f"{rows_} rows on `{view}`" for view, rows_ in meta["train_stride_rows"].items())
+    lines = [
+        f"# {reproduction.config.dataset}{table}",
+        "",
+        title,
+        "",
+        f"- Protocols: {', '.join(meta['protocols'])}. Model selection and early stopping use validation data only;"
+        " the test windows are evaluated once per trained model.",
+        f"- Budget `{budget['name']}`: stage 1 (window length) {budget['seq_len_trials']} trials ×"
+        f" {budget['seq_len_epochs']} epochs, stage 2 (hyper-parameters + lr) {budget['params_trials']} trials ×"
+        f" {budget['params_epochs']} epochs per set (TPE, Hyperband, proxy split); training {budget['epochs']}"
+        f" (+{budget['extend_epochs']}) epochs, early stop {budget['early_stopping']}, batch {budget['batch_size']};"
+        f" one training window every {budget['stride_seconds']:g} s ({strides}); test uses every window.",
+        f"- Seeds: {meta['seeds']} training seed(s) per cell (0..{meta['seeds'] - 1}); tuning seed 0;"
+        f" split seed {meta['split_seed']}.",
+        f"- Data fingerprint `{meta['data_fingerprint'][:16]}`; surfclass {meta['surfclass_version']},"
+        f" commit `{meta['commit']}`; {meta['machine']}.",
+        f"- Wall time: {meta['seconds_total'] / 60:.1f} min in total ({meta['seconds_stage1'] / 60:.1f} min for"
+        f" stage 1, {meta['seconds_cells'] / 60:.1f} min for the cells), the sum of the steps' wall times.",
+        "",
+    ]
+    for protocol in meta["protocols"]:
+        lines += [*protocol_section(reproduction, protocol, [r for r in rows if r["protocol"] == protocol]), ""]
+    summary = goals(reproduction, rows)
+    if summary:
+        lines += ["## Against the paper (paper protocol)", ""]
+        lines.append(
+            f"- Best model per set ≥ the paper's best: {summary['sets_at_or_above_paper']} of"
+            f" {len(summary['best_per_set'])} sets ("
+            + ", ".join(f"{s} {v['ours']:.4f} vs {v['paper']:.4f}" for s, v in summary["best_per_set"].items())
+            + ")."
+        )
+        lines.append(
+            f"- Per-model mean ≥ the paper's: {summary['models_at_or_above_paper']} of"
+            f" {len(summary['model_means'])} models ("
+            + ", ".join(f"{m} {v['ours']:.4f} vs {v['paper']:.4f}" for m, v in summary["model_means"].items())
+            + ")."
+        )
+        lines.append("")
+    if stage1:
+        lines += [
+            "## Window lengths (stage 1)",
+            "",
+            "| protocol | model | view | tuned on | rows | seconds | default rows |",
+        ]
+        lines.append("|---|---|---|---|---|---|---|")
+        for r in stage1:
+            lines.append(
+                f"| {r['protocol']} | {r['model']} | {r['view']} | {r['features']} | {r['seq_len']} |"
+                f" {r['seq_seconds']:.2f} | {r['default_seq_len']} |"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def csv_text(rows: list[dict[str, Any]]) -> str:
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=CSV_FIELDS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return text.getvalue()
+
+
+def plot_confusions(reproduction: Reproduction, records: list[dict[str, Any]], folder: Path) -> list[Path]:
+    """Confusion matrix of the best model per set and protocol, chosen by validation accuracy."""
+    paths = []
+    classes = reproduction.prepared.classes
+    for protocol in PROTOCOL_TEXT:
+        for features in reproduction.plan.sets:
+            candidates = [r for r in records if r["protocol"] == protocol and r["features"] == features]
+            if not candidates:
+                continue
+            best = max(candidates, key=lambda r: statistics.fmean(x["val_accuracy"] for x in r["runs"]))
+            metrics = read_json(resolve_workdir(reproduction.workdir) / best["runs"][0]["run"] / "metrics.json")
+            path = folder / f"confusion-{protocol}-{features}.png"
+            title = f"{reproduction.config.dataset} {features} {best['model']} ({protocol} protocol, seed 0)"
+            plot_confusion(metrics["test"]["confusion"], classes, path, title)
+            paths.append(path)
+    return paths
+
+
+def plot_vs_paper(reproduction: Reproduction, rows: list[dict[str, Any]], path: Path) -> Path | None:
+    """Our accuracy against the paper's, one point per cell and protocol."""
+    reference = reproduction.reference
+    if reference is None:
+        return None
+    figure, axes = plt.subplots(figsize=(5.5, 5))
+    for protocol, marker in (("paper", "o"), ("runs", "x")):
+        points = [
+            (reference.value(r["features"], r["model"]), r["accuracy_mean"], r["model"])
+            for r in rows
+            if r["protocol"] == protocol and reference.value(r["features"], r["model"]) is not None
+        ]
+        for model in dict.fromkeys(p[2] for p in points):
+            xs = [p[0] for p in points if p[2] == model]
+            ys = [p[1] for p in points if p[2] == model]
+            axes.scatter(xs, ys, marker=marker, label=f"{MODEL_TITLES.get(model, model)} ({protocol})")
+    low = min([0.5, *(r["accuracy_mean"] for r in rows)])
+    axes.plot([low, 1], [low, 1], color="gray", linestyle="--", linewidth=1)
+    axes.set_xlabel("paper accuracy")
+    axes.set_ylabel("our test accuracy")
+    axes.set_title(f"{reproduction.config.dataset}: ours vs the paper ({reproduction.config.budget.name} budget)")
+    axes.legend(fontsize=7)
+    save_figure(figure, path)
+    return path
+
+
+def write_report(reproduction: Reproduction, results_dir: str | Path) -> dict[str, Path]:
+    """Write table.md/.csv/.json and the plots into `<results_dir>/<dataset>/`; returns their paths."""
+    folder = Path(results_dir) / reproduction.config.dataset
+    records = reproduction.cell_records()
+    stage1 = reproduction.stage1_records()
+    reference = reproduction.reference
+    authors_best = reference.authors_best if reference else None
+    rows = [
+        summarise_cell(
+            r,
+            reference.value(r["features"], r["model"]) if reference and r["protocol"] == "paper" else None,
+            authors_best if r["protocol"] == "paper" else None,
+        )
+        for r in records
+    ]
+    meta = header(reproduction, rows, stage1)
+    paths = {"md": folder / "table.md", "csv": folder / "table.csv", "json": folder / "table.json"}
+    write_text_atomic(paths["md"], markdown(reproduction, meta, rows, stage1) + "\n")
+    write_text_atomic(paths["csv"], csv_text(rows))
+    write_json_atomic(
+        paths["json"], {**meta, "cells": rows, "stage1": stage1, "goals": goals(reproduction, rows), "records": records}
+    )
+    for path in plot_confusions(reproduction, records, folder):
+        paths[path.stem] = path
+    vs_paper = plot_vs_paper(reproduction, rows, folder / "vs_paper.png")
+    if vs_paper:
+        paths["vs_paper"] = vs_paper
+    return paths

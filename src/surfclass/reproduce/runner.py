@@ -1,0 +1,310 @@
+"""`surfclass reproduce`: tune, train and evaluate every cell of a paper table; resumable.
+
+For each protocol, stage 1 tunes the window length of each deep model on the representative
+feature set of each view; stage 2 tunes the model's hyper-parameters and learning rate per feature
+set with that length fixed; the final model is then trained with `seeds` seeds and evaluated once
+on the test windows. Classical baselines skip both stages. Every finished step leaves a JSON
+record under `<workdir>/reproduce/<dataset>/<budget>/<protocol>/`; a record that exists is not
+computed again, so a killed reproduction continues where it stopped.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import optuna
+
+from surfclass.datasets.store import PreparedDataset
+from surfclass.errors import ConfigError
+from surfclass.io import read_json, write_json_atomic
+from surfclass.models import list_models
+from surfclass.paths import resolve_workdir
+from surfclass.reproduce.budgets import Budget
+from surfclass.reproduce.reference import Reference, reference_for
+from surfclass.splits import PROTOCOLS, SplitConfig
+from surfclass.training.config import TrainConfig
+from surfclass.training.trainer import train
+from surfclass.tuning import TuneConfig, tune
+
+#: the paper's four deep models, in its column order
+DEEP_MODELS = ("rnn", "cnn", "mamba", "transformer")
+
+
+@dataclass(frozen=True)
+class ReproduceConfig:
+    """What to reproduce: a dataset's table under some protocols, with a budget and a number of seeds."""
+
+    dataset: str
+    budget: Budget
+    protocols: tuple[str, ...] = ("paper",)
+    seeds: int = 1
+    models: tuple[str, ...] = DEEP_MODELS
+    feature_sets: tuple[str, ...] | None = None  # default: the paper table's rows, else every feature set
+    chunk_seconds: float = 10.0
+    split_seed: int = 69
+    threads: int | None = None
+    jobs: int = 1  # tuning worker processes per study
+
+    def __post_init__(self) -> None:
+        if self.seeds < 1:
+            raise ConfigError(f"seeds must be >= 1, got {self.seeds}")
+        unknown = [p for p in self.protocols if p not in PROTOCOLS]
+        if unknown or not self.protocols:
+            raise ConfigError(f"unknown protocol(s) {unknown}; expected some of {', '.join(PROTOCOLS)}")
+
+    def split(self, protocol: str) -> SplitConfig:
+        return SplitConfig(protocol=protocol, chunk_seconds=self.chunk_seconds, seed=self.split_seed)
+
+
+@dataclass
+class Plan:
+    """The resolved table: feature sets (rows), models (columns) and stage-1 studies per view."""
+
+    sets: list[str]
+    models: list[str]
+    representative: dict[str, str]  # view -> feature set tuned in stage 1
+    views: dict[str, str] = field(default_factory=dict)  # feature set -> view
+
+
+def reproduce_dir(workdir: str | Path | None, dataset: str, budget: str) -> Path:
+    return resolve_workdir(workdir) / "reproduce" / dataset / budget
+
+
+def known_models() -> list[str]:
+    """Deep models from the registry plus the classical baselines when their extra is installed."""
+    try:
+        from surfclass.baselines import BASELINES
+    except ModuleNotFoundError:
+        BASELINES = ()
+    return [*list_models(), *BASELINES]
+
+
+def is_deep(model: str) -> bool:
+    return model in list_models()
+
+
+def make_plan(config: ReproduceConfig, prepared: PreparedDataset, reference: Reference | None) -> Plan:
+    """Rows, columns and stage-1 sets; unknown names are a ConfigError that lists the valid ones."""
+    definition = prepared.definition
+    sets = list(config.feature_sets or (reference.sets if reference else definition.feature_sets))
+    for name in sets:
+        definition.feature_set(name)  # raises with the valid names
+    unknown = [m for m in config.models if m not in known_models()]
+    if unknown:
+        raise ConfigError(f"unknown model(s) {unknown}; expected some of {', '.join(known_models())}")
+    views = {name: definition.feature_set(name).view for name in sets}
+    representative = {}
+    for view in dict.fromkeys(views.values()):
+        chosen = reference.representative.get(view) if reference else None
+        if chosen not in sets:  # the widest feature set of the view
+            chosen = max((s for s in sets if views[s] == view), key=lambda s: len(definition.feature_set(s).columns))
+        representative[view] = chosen
+    return Plan(sets, list(config.models), representative, views)
+
+
+class Reproduction:
+    """The steps of one reproduction and their records; `run()` computes what is missing."""
+
+    def __init__(
+        self,
+        config: ReproduceConfig,
+        workdir: str | Path | None = None,
+        on_step: Callable[[str, dict[str, Any]], None] | None = None,
+    ) -> None:
+        self.config = config
+        self.workdir = workdir
+        self.prepared = PreparedDataset.open(config.dataset, workdir)
+        self.reference = reference_for(config.dataset)
+        self.plan = make_plan(config, self.prepared, self.reference)
+        self.folder = reproduce_dir(workdir, config.dataset, config.budget.name)
+        self.on_step = on_step or (lambda _label, _record: None)
+
+    # -- layout ---------------------------------------------------------------------------------
+    def stage1_path(self, protocol: str, model: str, view: str) -> Path:
+        return self.folder / protocol / "seq_len" / f"{model}-{view}.json"
+
+    def cell_path(self, protocol: str, model: str, features: str) -> Path:
+        return self.folder / protocol / "cells" / f"{model}-{features}.json"
+
+    def storage(self, protocol: str) -> str:
+        path = self.folder / protocol / "studies.db"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return f"sqlite:///{path.resolve()}"
+
+    def steps(self) -> Iterator[tuple[str, Path, Callable[[], dict[str, Any]]]]:
+        """Every step in order as (label, record path, compute function)."""
+        for protocol in self.config.protocols:
+            for view, features in self.plan.representative.items():
+                for model in filter(is_deep, self.plan.models):
+                    yield (
+                        f"{protocol} {model} window length on {features}",
+                        self.stage1_path(protocol, model, view),
+                        lambda p=protocol, m=model, v=view, f=features: self.tune_seq_len(p, m, v, f),
+                    )
+            for features in self.plan.sets:
+                for model in self.plan.models:
+                    yield (
+                        f"{protocol} {features} {model}",
+                        self.cell_path(protocol, model, features),
+                        lambda p=protocol, m=model, f=features: self.run_cell(p, m, f),
+                    )
+
+    def run(self) -> list[dict[str, Any]]:
+        """Compute every missing step (complete ones are read back) and return the cell records."""
+        for label, path, compute in self.steps():
+            if path.is_file():
+                continue
+            started = time.perf_counter()
+            record = compute()
+            # wall time of this computation (a step resumed after a kill counts its last session only)
+            record["wall_seconds"] = time.perf_counter() - started
+            write_json_atomic(path, record)
+            self.on_step(label, record)
+        return self.cell_records()
+
+    def pending(self) -> int:
+        return sum(not path.is_file() for _, path, _ in self.steps())
+
+    def cell_records(self) -> list[dict[str, Any]]:
+        """The records of the finished cells of every protocol (in table order)."""
+        records = []
+        for protocol in PROTOCOLS:
+            for features in self.plan.sets:
+                for model in self.plan.models:
+                    path = self.cell_path(protocol, model, features)
+                    if path.is_file():
+                        records.append(read_json(path))
+        return records
+
+    def stage1_records(self) -> list[dict[str, Any]]:
+        paths = sorted(self.folder.glob("*/seq_len/*.json"))
+        return [read_json(p) for p in paths]
+
+    # -- steps ----------------------------------------------------------------------------------
+    def tune_config(self, protocol: str, model: str, features: str, stage: str, seq_len: int | None) -> TuneConfig:
+        budget = self.config.budget
+        view = self.plan.views[features]
+        return TuneConfig(
+            dataset=self.config.dataset,
+            model=model,
+            features=features,
+            stage=stage,
+            split=self.config.split(protocol),
+            seq_len=seq_len,
+            trials=budget.seq_len_trials if stage == "seq_len" else budget.params_trials,
+            epochs=budget.seq_len_epochs if stage == "seq_len" else budget.params_epochs,
+            batch_size=budget.batch_size,
+            train_stride=budget.stride(self.prepared.view(view).rate),
+            threads=self.config.threads,
+            tag=budget.name,
+        )
+
+    def run_study(self, tune_config: TuneConfig, protocol: str) -> dict[str, Any]:
+        storage = self.storage(protocol)
+        result = tune(tune_config, workdir=self.workdir, storage=storage, jobs=self.config.jobs)
+        study = optuna.load_study(study_name=result.study_name, storage=storage)
+        trials = [t for t in study.get_trials(deepcopy=False) if t.datetime_complete and t.datetime_start]
+        return {
+            "study": result.study_name,
+            "storage": storage,
+            "best_value": result.best_value,
+            "best_params": result.best_params,
+            "completed": result.completed,
+            "pruned": result.pruned,
+            # compute time of the finished trials (sums over workers; survives a resume)
+            "seconds": sum((t.datetime_complete - t.datetime_start).total_seconds() for t in trials),
+        }
+
+    def tune_seq_len(self, protocol: str, model: str, view: str, features: str) -> dict[str, Any]:
+        study = self.run_study(self.tune_config(protocol, model, features, "seq_len", None), protocol)
+        seq_len = int(study["best_params"]["seq_len"])
+        rate = self.prepared.view(view).rate
+        return {
+            "protocol": protocol,
+            "model": model,
+            "view": view,
+            "features": features,
+            "seq_len": seq_len,
+            "seq_seconds": seq_len / rate,
+            "default_seq_len": self.prepared.definition.default_seq_len(view, model),
+            "tuning": study,
+        }
+
+    def run_cell(self, protocol: str, model: str, features: str) -> dict[str, Any]:
+        budget = self.config.budget
+        view = self.plan.views[features]
+        rate = self.prepared.view(view).rate
+        tuning: dict[str, Any] | None = None
+        seq_len, params, lr = None, {}, TrainConfig.lr
+        if is_deep(model):
+            seq_len = read_json(self.stage1_path(protocol, model, view))["seq_len"]
+            tuning = self.run_study(self.tune_config(protocol, model, features, "params", seq_len), protocol)
+            params = dict(tuning["best_params"])
+            lr = params.pop("lr")
+        runs = []
+        for seed in range(self.config.seeds):
+            train_config = TrainConfig(
+                dataset=self.config.dataset,
+                model=model,
+                features=features,
+                split=self.config.split(protocol),
+                seq_len=seq_len,
+                params=params,
+                lr=lr,
+                batch_size=budget.batch_size,
+                train_stride=budget.stride(rate),
+                epochs=budget.epochs,
+                extend_epochs=budget.extend_epochs,
+                early_stopping=budget.early_stopping,
+                improving_window=budget.improving_window,
+                seed=seed,
+                threads=self.config.threads,
+            )
+            started = time.perf_counter()
+            result = train(train_config, self.workdir, resume=True, progress=False)
+            metrics = result.metrics
+            seconds = metrics["training"]["seconds_total"]  # sum of epoch times: survives a resume
+            if result.status != "complete":  # plus this session's windowing and final evaluation
+                seconds += time.perf_counter() - started - metrics["training"]["seconds_this_session"]
+            runs.append(
+                {
+                    "seed": seed,
+                    "run": result.path.relative_to(resolve_workdir(self.workdir)).as_posix(),
+                    "val_accuracy": metrics["val"]["accuracy"],
+                    "test_accuracy": metrics["test"]["accuracy"],
+                    "test_macro_f1": metrics["test"]["macro"]["f1"],
+                    "test_windows": metrics["test"]["windows"],
+                    "seq_len": read_json(result.path / "bundle.json")["seq_len"],
+                    "epochs": metrics["training"]["epochs"],
+                    "seconds": seconds,
+                }
+            )
+        seconds = sum(r["seconds"] for r in runs) + (tuning["seconds"] if tuning else 0.0)
+        return {
+            "protocol": protocol,
+            "model": model,
+            "features": features,
+            "view": view,
+            "seq_len": runs[0]["seq_len"],
+            "seq_seconds": runs[0]["seq_len"] / rate,
+            "params": params,
+            "lr": lr,
+            "tuning": tuning,
+            "runs": runs,
+            "seconds": seconds,
+        }
+
+
+def reproduce(
+    config: ReproduceConfig,
+    workdir: str | Path | None = None,
+    on_step: Callable[[str, dict[str, Any]], None] | None = None,
+) -> Reproduction:
+    """Run (or continue) a reproduction; returns it with every step complete."""
+    reproduction = Reproduction(config, workdir, on_step)
+    reproduction.run()
+    return reproduction
