@@ -1,31 +1,30 @@
-"""Tuning: trials on the proxy split, per-epoch reports, resume, both stages, several workers on one study."""
+"""Tuning: trials on the proxy split, per-epoch reports, resume, both stages, several workers on one study,
+trials of dead workers."""
 
 import json
+import time
 from pathlib import Path
 
 import optuna
 import pytest
 
-from surfclass.datasets.store import PreparedDataset, prepare
+from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.splits import SplitConfig
 from surfclass.tuning import TuneConfig, tune
-from surfclass.tuning.tuner import LR_RANGE, create_study, default_storage, seq_len_range
-from tests.datasets.borealtc_fixtures import write_borealtc_fixture
+from surfclass.tuning.tuner import (
+    FINISHED,
+    LR_RANGE,
+    SurplusTrial,
+    create_study,
+    default_storage,
+    objective_factory,
+    open_storage,
+    run_worker,
+    seq_len_range,
+)
 
 SPLIT = SplitConfig(chunk_seconds=5.0)
-
-
-@pytest.fixture(scope="module")
-def workdir(tmp_path_factory):
-    root = tmp_path_factory.mktemp("tune")
-    prepare(
-        "borealtc",
-        source=write_borealtc_fixture(root / "src", runs_per_class=3, seconds=40),
-        workdir=root / "work",
-        progress=False,
-    )
-    return root / "work"
 
 
 def trials_of(config, storage):
@@ -75,9 +74,62 @@ def test_two_workers_share_one_journal_study(workdir, tmp_path):
     assert len({json.dumps(t.params, sort_keys=True) for t in trials}) == len(trials)
 
 
+@pytest.mark.parametrize("backend", ["sqlite", "postgresql"])
+def test_a_dead_workers_trial_fails_and_runs_again(backend, workdir, tmp_path, request):
+    storage = f"sqlite:///{tmp_path / 'study.db'}" if backend == "sqlite" else request.getfixturevalue("postgres_url")
+    config = TuneConfig(
+        dataset="borealtc",
+        model="cnn",
+        features="set_1",
+        split=SPLIT,
+        trials=3,
+        epochs=3,
+        tag="dead-worker",
+        heartbeat_interval=1,
+        grace_period=2,
+    )
+    # a worker that started a trial, sent a heartbeat and died: its trial stays RUNNING
+    study = create_study(config, storage)
+    with pytest.warns(UserWarning, match="Heartbeat"):
+        dead = study.ask({"lr": optuna.distributions.FloatDistribution(*LR_RANGE, log=True)})
+    rdb = open_storage(storage, config.heartbeat_interval, config.grace_period)
+    rdb.record_heartbeat(
+        rdb.get_trial_id_from_study_id_trial_number(rdb.get_study_id_from_name(config.study_name), dead.number)
+    )
+    time.sleep(config.grace_period + 1.5)  # SQLite's clock has whole seconds
+
+    result = tune(config, workdir=workdir, storage=storage)
+    trials = trials_of(config, storage)
+    assert trials[dead.number].state == optuna.trial.TrialState.FAIL
+    (retried,) = [t for t in trials if t.system_attrs.get("failed_trial") == dead.number]
+    assert retried.state in FINISHED and retried.params["lr"] == dead.params["lr"]
+    assert len([t for t in trials if t.state in FINISHED]) == 3 == result.completed + result.pruned
+    assert len(trials) == 4
+
+
+def test_running_trials_of_live_workers_count_towards_the_budget(workdir, tmp_path):
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    config = TuneConfig(dataset="borealtc", model="cnn", features="set_1", split=SPLIT, trials=2, tag="budget")
+    study = create_study(config, storage)
+    study.add_trial(optuna.create_trial(value=1.0))
+    with pytest.warns(UserWarning, match="Heartbeat"):
+        study.ask()  # another worker's trial, still running: it takes the last place
+    with pytest.warns(UserWarning, match="Heartbeat"):
+        late = study.ask()  # a trial another worker started at the same moment
+    with pytest.raises(SurplusTrial, match="the study holds 2 trials before trial 2"):
+        objective_factory(config, workdir, storage)(late)
+    run_worker(config, storage, workdir)
+    assert len(trials_of(config, storage)) == 3  # no trial started
+
+
 def test_bad_stage():
     with pytest.raises(ConfigError, match="unknown stage 'length'"):
         TuneConfig(dataset="d", model="cnn", features="f", stage="length")
+
+
+def test_grace_period_must_outlast_the_heartbeat():
+    with pytest.raises(ConfigError, match=r"grace_period \(30 s\) must be longer than heartbeat_interval \(30 s\)"):
+        TuneConfig(dataset="d", model="cnn", features="f", heartbeat_interval=30, grace_period=30)
 
 
 def test_train_reads_a_tuning_result(workdir):

@@ -9,11 +9,20 @@ every epoch to a Hyperband pruner; the objective is the best validation loss of 
 Studies live in an Optuna storage: a SQLite file in the work directory by default, or any Optuna
 storage URL (PostgreSQL/MySQL for many machines, `journal:FILE` for several local processes). A
 study that was stopped continues: completed trials are kept and only the missing ones run.
+
+In a database storage every running trial sends a heartbeat; a trial whose worker died (no heartbeat
+for the grace period) is marked failed and queued again with its parameters, and the running trials of
+live workers count towards the budget, so a study ends with exactly `trials` finished trials.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import os
+import socket
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,6 +42,8 @@ from surfclass.training.fit import FitState, Fitter, fit, pick_device
 
 STAGES = ("seq_len", "params")
 LR_RANGE = (1e-4, 1e-2)
+RETRIES = 2  # how often a trial whose worker died is queued again
+FINISHED = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
 
 
 @dataclass(frozen=True)
@@ -54,13 +65,22 @@ class TuneConfig:
     device: str = "auto"
     #: appended to the study name, so studies of several budgets can share one storage
     tag: str = ""
+    #: database storages: seconds between two heartbeats of a running trial
+    heartbeat_interval: int = 30
+    #: database storages: seconds without a heartbeat after which a running trial counts as dead
+    grace_period: int = 120
 
     def __post_init__(self) -> None:
         if self.stage not in STAGES:
             raise ConfigError(f"unknown stage {self.stage!r}; expected one of {', '.join(STAGES)}")
-        for name in ("trials", "epochs", "batch_size", "train_stride"):
+        for name in ("trials", "epochs", "batch_size", "train_stride", "heartbeat_interval"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.grace_period <= self.heartbeat_interval:
+            raise ConfigError(
+                f"grace_period ({self.grace_period} s) must be longer than heartbeat_interval "
+                f"({self.heartbeat_interval} s), or live trials count as dead"
+            )
 
     @property
     def study_name(self) -> str:
@@ -89,12 +109,33 @@ def default_storage(config: TuneConfig, workdir: str | Path | None) -> str:
     return f"sqlite:///{(folder / 'studies.db').resolve()}"
 
 
-def open_storage(url: str) -> optuna.storages.BaseStorage | str:
-    """An Optuna storage: `journal:FILE` gives a journal file (safe for several local processes)."""
-    if url.startswith("journal:"):
+@contextmanager
+def _heartbeat_api() -> Iterator[None]:
+    """Optuna's heartbeat API is marked experimental; its warnings are noise here."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        yield
+
+
+def watches_workers(url: str) -> bool:
+    """Whether running trials in this storage send heartbeats (databases do; a journal file does not)."""
+    return not url.startswith("journal:")
+
+
+def open_storage(url: str, heartbeat_interval: int, grace_period: int) -> optuna.storages.BaseStorage:
+    """An Optuna storage: `journal:FILE` gives a journal file (safe for several local processes); any other
+    URL a database whose running trials send heartbeats, so that a trial of a dead worker fails after
+    `grace_period` seconds and is queued again."""
+    if not watches_workers(url):
         path = url.removeprefix("journal:")
         return optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(path))
-    return url
+    with _heartbeat_api():
+        return optuna.storages.RDBStorage(
+            url,
+            heartbeat_interval=heartbeat_interval,
+            grace_period=grace_period,
+            heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=RETRIES),
+        )
 
 
 def seq_len_range(prepared: PreparedDataset, view: str, model: str) -> tuple[int, int]:
@@ -103,7 +144,16 @@ def seq_len_range(prepared: PreparedDataset, view: str, model: str) -> tuple[int
     return max(2, round(default / 2)), max(3, 2 * default)
 
 
-def objective_factory(config: TuneConfig, workdir: str | Path | None):
+class SurplusTrial(Exception):
+    """A trial the study does not need: enough trials before it finished or are running."""
+
+
+def counted_states(storage: str) -> tuple[optuna.trial.TrialState, ...]:
+    """Trial states that count towards the budget: running ones only where heartbeats tell live from dead."""
+    return (*FINISHED, optuna.trial.TrialState.RUNNING) if watches_workers(storage) else FINISHED
+
+
+def objective_factory(config: TuneConfig, workdir: str | Path | None, storage: str):
     """The objective of a study: the best proxy-validation loss of one trial's short training."""
     prepared = PreparedDataset.open(config.dataset, workdir)
     view_name = prepared.definition.feature_set(config.features).view
@@ -112,8 +162,15 @@ def objective_factory(config: TuneConfig, workdir: str | Path | None):
     rate = prepared.manifest["views"][view_name]["rate"]
     device = pick_device(config.device)
     scaled = scaled_data(prepared, config.features, config.split, fit_role="proxy_train")  # once per study
+    counted = counted_states(storage)
+    worker = f"{socket.gethostname()}:{os.getpid()}"
 
     def objective(trial: optuna.Trial) -> float:
+        earlier = trial.study.get_trials(deepcopy=False, states=counted)
+        if sum(t.number < trial.number for t in earlier) >= config.trials:  # another worker took the last one
+            trial.set_user_attr("surplus", True)
+            raise SurplusTrial(f"the study holds {config.trials} trials before trial {trial.number}")
+        trial.set_user_attr("worker", worker)
         if config.threads:
             torch.set_num_threads(config.threads)
         if config.stage == "seq_len":
@@ -161,7 +218,7 @@ def create_study(config: TuneConfig, storage: str, worker: int = 0) -> optuna.St
     """Open (or create) the study; each worker samples with its own seed so workers do not repeat points."""
     return optuna.create_study(
         study_name=config.study_name,
-        storage=open_storage(storage),
+        storage=open_storage(storage, config.heartbeat_interval, config.grace_period),
         direction="minimize",
         sampler=optuna.samplers.TPESampler(seed=config.seed + 1000 * worker),
         pruner=optuna.pruners.HyperbandPruner(min_resource=3, max_resource=config.epochs),
@@ -169,23 +226,19 @@ def create_study(config: TuneConfig, storage: str, worker: int = 0) -> optuna.St
     )
 
 
-def finished(study: optuna.Study) -> int:
-    done = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
-    return sum(t.state in done for t in study.get_trials(deepcopy=False))
-
-
 def run_worker(config: TuneConfig, storage: str, workdir: str | Path | None, worker: int = 0) -> None:
-    """Add trials to the study until it holds `config.trials` finished (complete or pruned) ones."""
+    """Add trials to the study until it holds `config.trials` finished (complete or pruned) ones, counting
+    the running trials of live workers; trials of dead workers fail and are queued again first."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = create_study(config, storage, worker)
-    objective = objective_factory(config, workdir)
-
-    def enough(study: optuna.Study, _trial: optuna.trial.FrozenTrial) -> None:
-        if finished(study) >= config.trials:
-            study.stop()
-
-    if finished(study) < config.trials:
-        study.optimize(objective, n_trials=config.trials - finished(study), callbacks=[enough])
+    objective = objective_factory(config, workdir, storage)
+    counted = counted_states(storage)
+    while True:
+        with _heartbeat_api():
+            optuna.storages.fail_stale_trials(study)
+        if len(study.get_trials(deepcopy=False, states=counted)) >= config.trials:
+            return
+        study.optimize(objective, n_trials=1, catch=(SurplusTrial,))
 
 
 def tune(
