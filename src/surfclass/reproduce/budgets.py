@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from surfclass.errors import ConfigError
+from surfclass.io import sha256_json
 
 
 @dataclass(frozen=True)
@@ -37,12 +38,17 @@ class Budget:
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
+    @property
+    def key(self) -> str:
+        """Name plus a hash of the numbers: records of an edited budget are never mixed with the old ones."""
+        return f"{self.name}-{sha256_json(self.to_dict())[:8]}"
+
 
 BUDGETS: dict[str, Budget] = {
     # the paper's budget (§III-B): 80 trials x 20 epochs per study, 150 (+150) training epochs, every window
     "paper": Budget("paper", 80, 20, 80, 20, 150, 150, 20, 10, 0.0),
-    # fits the BorealTC table (24 cells) into well under two hours on two CPU cores
-    "fast": Budget("fast", 6, 6, 8, 6, 30, 30, 8, 5, 0.3),
+    # the BorealTC table (24 cells) in well under two hours on two CPU cores (both protocols side by side)
+    "fast": Budget("fast", 4, 4, 6, 4, 24, 24, 6, 4, 0.4),
     # minutes for a whole table: checks that every step runs, not what the models can do
     "smoke": Budget("smoke", 2, 3, 2, 3, 3, 0, 3, 3, 1.0),
 }

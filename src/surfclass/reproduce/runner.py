@@ -4,7 +4,7 @@ For each protocol, stage 1 tunes the window length of each deep model on the rep
 feature set of each view; stage 2 tunes the model's hyper-parameters and learning rate per feature
 set with that length fixed; the final model is then trained with `seeds` seeds and evaluated once
 on the test windows. Classical baselines skip both stages. Every finished step leaves a JSON
-record under `<workdir>/reproduce/<dataset>/<budget>/<protocol>/`; a record that exists is not
+record under `<workdir>/reproduce/<dataset>/<budget key>/<protocol>/`; a record that exists is not
 computed again, so a killed reproduction continues where it stopped.
 """
 
@@ -70,8 +70,8 @@ class Plan:
     views: dict[str, str] = field(default_factory=dict)  # feature set -> view
 
 
-def reproduce_dir(workdir: str | Path | None, dataset: str, budget: str) -> Path:
-    return resolve_workdir(workdir) / "reproduce" / dataset / budget
+def reproduce_dir(workdir: str | Path | None, dataset: str, budget: Budget) -> Path:
+    return resolve_workdir(workdir) / "reproduce" / dataset / budget.key
 
 
 def known_models() -> list[str]:
@@ -120,7 +120,7 @@ class Reproduction:
         self.prepared = PreparedDataset.open(config.dataset, workdir)
         self.reference = reference_for(config.dataset)
         self.plan = make_plan(config, self.prepared, self.reference)
-        self.folder = reproduce_dir(workdir, config.dataset, config.budget.name)
+        self.folder = reproduce_dir(workdir, config.dataset, config.budget)
         self.on_step = on_step or (lambda _label, _record: None)
 
     # -- layout ---------------------------------------------------------------------------------
@@ -200,7 +200,7 @@ class Reproduction:
             batch_size=budget.batch_size,
             train_stride=budget.stride(self.prepared.view(view).rate),
             threads=self.config.threads,
-            tag=budget.name,
+            tag=budget.key,
         )
 
     def run_study(self, tune_config: TuneConfig, protocol: str) -> dict[str, Any]:
