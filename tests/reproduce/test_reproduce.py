@@ -1,0 +1,191 @@
+"""Reproduce: every cell tuned, trained and evaluated; resumable by step records; tables like the paper's."""
+
+import csv
+import json
+
+import pytest
+
+from surfclass.datasets.store import prepare
+from surfclass.errors import ConfigError
+from surfclass.reproduce import BUDGETS, Budget, ReproduceConfig, Reproduction, get_budget, reproduce, write_report
+from surfclass.reproduce.reference import reference_for
+from surfclass.reproduce.report import accuracy_text, goals, summarise_cell
+from surfclass.training.config import TrainConfig
+from surfclass.training.trainer import run_directory
+from tests.datasets.borealtc_fixtures import write_borealtc_fixture
+
+TINY = Budget("tiny", 2, 3, 2, 3, 3, 0, 3, 3, 1.0)
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    root = tmp_path_factory.mktemp("reproduce")
+    source = write_borealtc_fixture(root / "src", runs_per_class=7, seconds=10)
+    prepare("borealtc", source=source, workdir=root / "work", progress=False)
+    return root / "work"
+
+
+@pytest.fixture(scope="module")
+def finished(workdir):
+    config = ReproduceConfig(
+        dataset="borealtc",
+        budget=TINY,
+        protocols=("paper", "runs"),
+        seeds=2,
+        models=("cnn", "rnn"),
+        feature_sets=("set_1", "set_4"),
+        chunk_seconds=4.0,
+        threads=1,
+    )
+    steps = []
+    reproduction = reproduce(config, workdir, on_step=lambda label, record: steps.append(label))
+    return reproduction, steps
+
+
+def test_budget_strides_are_in_seconds_of_data():
+    fast = get_budget("fast")
+    assert fast.stride(100.0) == 40 and fast.stride(6.5) == 2
+    assert BUDGETS["paper"].stride(100.0) == 1
+    assert (BUDGETS["paper"].params_trials, BUDGETS["paper"].params_epochs, BUDGETS["paper"].epochs) == (80, 20, 150)
+    with pytest.raises(ConfigError, match="unknown budget 'huge'; expected one of paper, fast, smoke"):
+        get_budget("huge")
+
+
+def test_every_step_runs_once_in_order(finished):
+    reproduction, steps = finished
+    # per protocol: stage 1 for 2 models x 2 views, then 2 sets x 2 models
+    assert len(steps) == 2 * (4 + 4)
+    assert steps[:4] == [
+        "paper cnn window length on set_1",
+        "paper rnn window length on set_1",
+        "paper cnn window length on set_4",
+        "paper rnn window length on set_4",
+    ]
+    assert steps[4:8] == ["paper set_1 cnn", "paper set_1 rnn", "paper set_4 cnn", "paper set_4 rnn"]
+    assert steps[8].startswith("runs ")
+    assert reproduction.pending() == 0
+
+
+def test_cells_use_the_tuned_window_and_parameters(finished, workdir):
+    reproduction, _ = finished
+    records = reproduction.cell_records()
+    assert len(records) == 8
+    for record in records:
+        stage1 = json.loads(reproduction.stage1_path(record["protocol"], record["model"], record["view"]).read_text())
+        assert record["seq_len"] == stage1["seq_len"]
+        default = reproduction.prepared.definition.default_seq_len(record["view"], record["model"])
+        assert round(default / 2) <= record["seq_len"] <= 2 * default
+        assert [r["seed"] for r in record["runs"]] == [0, 1]
+        assert 1e-4 <= record["lr"] <= 1e-2
+        assert record["tuning"]["completed"] + record["tuning"]["pruned"] == TINY.params_trials
+        for run in record["runs"]:
+            bundle = json.loads((workdir / run["run"] / "bundle.json").read_text())
+            assert bundle["seq_len"] == record["seq_len"]
+            assert bundle["train_config"]["lr"] == record["lr"]
+            assert bundle["train_config"]["seed"] == run["seed"]
+            assert bundle["train_config"]["train_stride"] == TINY.stride(bundle["view"]["rate"])
+            assert bundle["split"]["protocol"] == record["protocol"]
+            assert bundle["metrics"]["test"]["accuracy"] == run["test_accuracy"]
+            for key, value in record["params"].items():
+                assert bundle["model"]["params"][key] == value
+
+
+def test_a_second_run_computes_nothing_and_a_lost_record_only_its_step(finished, workdir):
+    reproduction, _ = finished
+    config = reproduction.config
+    again = []
+    reproduce(config, workdir, on_step=lambda label, record: again.append(label))
+    assert again == []
+    lost = reproduction.cell_path("runs", "rnn", "set_4")
+    before = json.loads(lost.read_text())
+    lost.unlink()
+    reproduce(config, workdir, on_step=lambda label, record: again.append(label))
+    assert again == ["runs set_4 rnn"]
+    after = json.loads(lost.read_text())
+    # the trained bundles and the finished study are found again, so the numbers are identical
+    assert [r["test_accuracy"] for r in after["runs"]] == [r["test_accuracy"] for r in before["runs"]]
+    assert after["params"] == before["params"] and after["lr"] == before["lr"]
+
+
+def test_report_tables_agree_with_the_records(finished, tmp_path):
+    reproduction, _ = finished
+    paths = write_report(reproduction, tmp_path)
+    rows = list(csv.DictReader(paths["csv"].open()))
+    assert len(rows) == 8
+    records = {(r["protocol"], r["features"], r["model"]): r for r in reproduction.cell_records()}
+    for row in rows:
+        record = records[(row["protocol"], row["features"], row["model"])]
+        accuracies = [r["test_accuracy"] for r in record["runs"]]
+        assert float(row["accuracy_mean"]) == pytest.approx(sum(accuracies) / 2)
+        assert int(row["seeds"]) == 2
+        paper = reference_for("borealtc").value(row["features"], row["model"])
+        assert row["paper_accuracy"] == (str(paper) if row["protocol"] == "paper" else "")
+    table = paths["md"].read_text()
+    assert "# borealtc — Table IV of the paper" in table
+    assert "## paper protocol" in table and "## runs protocol" in table
+    assert "Budget `tiny`" in table and "2 training seed(s)" in table
+    assert reproduction.prepared.fingerprint[:16] in table
+    line = next(x for x in table.splitlines() if x.startswith("| set_1 |"))
+    cnn = records[("paper", "set_1", "cnn")]
+    mean = sum(r["test_accuracy"] for r in cnn["runs"]) / 2
+    assert f"{mean:.4f}" in line and "(0.9191)" in line  # ours, then the paper's CNN value
+    meta = json.loads(paths["json"].read_text())
+    assert meta["protocols"] == ["paper", "runs"] and meta["seeds"] == 2
+    assert meta["seconds_total"] == pytest.approx(
+        sum(r["wall_seconds"] for r in meta["stage1"]) + sum(r["wall_seconds"] for r in meta["cells"])
+    )
+    for name in ("confusion-paper-set_1", "confusion-runs-set_4", "vs_paper"):
+        assert paths[name].stat().st_size > 1000
+
+
+def cell(features, model, accuracies, protocol="paper"):
+    runs = [{"test_accuracy": a, "val_accuracy": a, "test_macro_f1": a} for a in accuracies]
+    record = {"protocol": protocol, "features": features, "model": model, "runs": runs, "tuning": None}
+    return {**record, "seq_len": 8, "seq_seconds": 1.2, "lr": 1e-3, "seconds": 10.0, "wall_seconds": 11.0}
+
+
+def test_bold_marks_cells_above_the_authors_best_and_std_spans_seeds():
+    reference = reference_for("borealtc")
+    above = summarise_cell(cell("set_6", "cnn", [0.95, 0.97]), 0.9678, reference.authors_best)
+    below = summarise_cell(cell("set_6", "rnn", [0.93]), 0.9564, reference.authors_best)
+    assert above["accuracy_mean"] == pytest.approx(0.96) and above["accuracy_std"] == pytest.approx(0.0141421, 1e-5)
+    assert accuracy_text(above) == "**0.9600 ± 0.0141**"
+    assert accuracy_text(below) == "0.9300"
+    assert accuracy_text(above, bold_allowed=False) == "0.9600 ± 0.0141"
+
+
+def test_goals_compare_best_per_set_and_model_means(finished):
+    reproduction, _ = finished
+    rows = [
+        summarise_cell(cell("set_1", "cnn", [0.95]), 0.9191, 0.9396),
+        summarise_cell(cell("set_1", "rnn", [0.90]), 0.9236, 0.9396),
+        summarise_cell(cell("set_4", "cnn", [0.90]), 0.9587, 0.9396),
+        summarise_cell(cell("set_4", "rnn", [0.97]), 0.9435, 0.9396),
+    ]
+    result = goals(reproduction, rows)
+    assert result["best_per_set"] == {
+        "set_1": {"ours": 0.95, "paper": 0.9236},
+        "set_4": {"ours": 0.97, "paper": 0.9587},
+    }
+    assert result["sets_at_or_above_paper"] == 2
+    assert result["model_means"]["cnn"] == pytest.approx({"ours": 0.925, "paper": (0.9191 + 0.9587) / 2})
+    assert result["models_at_or_above_paper"] == 1  # rnn 0.935 >= 0.93355; cnn 0.925 < 0.9389
+
+
+def test_bad_names_are_clear_errors(workdir):
+    with pytest.raises(ConfigError, match="unknown model"):
+        Reproduction(ReproduceConfig("borealtc", TINY, models=("lstm",)), workdir)
+    with pytest.raises(ConfigError, match="set_9"):
+        Reproduction(ReproduceConfig("borealtc", TINY, feature_sets=("set_9",)), workdir)
+    with pytest.raises(ConfigError, match="unknown protocol"):
+        ReproduceConfig("borealtc", TINY, protocols=("kfold",))
+    with pytest.raises(ConfigError, match="seeds must be >= 1"):
+        ReproduceConfig("borealtc", TINY, seeds=0)
+
+
+def test_run_directories_follow_the_training_config(finished, workdir):
+    reproduction, _ = finished
+    record = reproduction.cell_records()[0]
+    bundle = json.loads((workdir / record["runs"][0]["run"] / "bundle.json").read_text())
+    config = TrainConfig.from_dict(bundle["train_config"])
+    assert run_directory(config, workdir) == workdir / record["runs"][0]["run"]
