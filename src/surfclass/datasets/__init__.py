@@ -6,12 +6,14 @@ from surfclass.datasets.base import Loader, RunSource
 from surfclass.datasets.belyaev_kushnarev import BelyaevKushnarevLoader
 from surfclass.datasets.borealtc import BorealTCLoader
 from surfclass.datasets.definition import DatasetDefinition, FeatureSet, ViewSpec, builtin_definitions
+from surfclass.datasets.demo import DemoLoader
 from surfclass.datasets.kedzierski_bags import KedzierskiLoader
 from surfclass.errors import ConfigError
 
 LOADERS: dict[str, Loader] = {
     "belyaev-kushnarev": BelyaevKushnarevLoader(),
     "borealtc": BorealTCLoader(),
+    "demo": DemoLoader(),
     "kedzierski": KedzierskiLoader(),  # the processed export or bagpy CSV folders, chosen per source folder
 }
 

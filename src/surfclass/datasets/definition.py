@@ -56,6 +56,9 @@ class DatasetDefinition:
     seq_len: dict[str, dict[str, int]] = field(default_factory=dict)
     #: where and how `surfclass fetch` downloads the source files (see surfclass.datasets.fetch)
     fetch: dict[str, Any] = field(default_factory=dict)
+    #: a simulated dataset: keyword arguments of `surfclass.datasets.simulator.write_demo_logs`, which writes
+    #: the source files when none are given (see surfclass.datasets.store.source_folder)
+    generate: dict[str, Any] = field(default_factory=dict)
 
     def constant(self, name: str) -> Any:
         return self.constants[name].value
@@ -126,6 +129,7 @@ def parse_definition(raw: dict[str, Any], origin: str) -> DatasetDefinition:
             view: {m: int(n) for m, n in per_model.items()} for view, per_model in (raw.get("seq_len") or {}).items()
         },
         fetch=dict(raw.get("fetch") or {}),
+        generate=dict(raw.get("generate") or {}),
     )
 
 

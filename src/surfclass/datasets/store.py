@@ -10,6 +10,7 @@ Layout of `<workdir>/prepared/<dataset>/`:
 from __future__ import annotations
 
 import datetime as dt
+import os
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -23,13 +24,14 @@ from surfclass.datasets import get_dataset, get_loader
 from surfclass.datasets.base import Loader
 from surfclass.datasets.definition import DatasetDefinition, FeatureSet, parse_definition
 from surfclass.datasets.generic import open_spec
+from surfclass.datasets.simulator import write_demo_logs
 from surfclass.errors import ConfigError, DataError
 from surfclass.io import atomic_directory, read_json, sha256_file, sha256_json, write_json_atomic
-from surfclass.paths import prepared_dir, resolve_source, resolve_workdir
+from surfclass.paths import DATA_ENV, prepared_dir, resolve_source, resolve_workdir
 from surfclass.progress import track
 
 MANIFEST = "manifest.json"
-DEFAULT_OPTIONS: dict[str, dict[str, Any]] = {"borealtc": {"imu_alignment": "hold"}}
+DEFAULT_OPTIONS: dict[str, dict[str, Any]] = {"borealtc": {"imu_alignment": "hold"}, "demo": {"imu_alignment": "hold"}}
 
 
 @dataclass
@@ -57,8 +59,8 @@ def prepare(
     """Prepare a registered dataset by `name`, or your own robot's logs described by a `spec` file.
 
     A spec dataset is read from `source`, else the spec's `source:` (relative to the spec file), and is
-    prepared under its spec `name`; its options live in the spec, so `options` must be empty.
-    See `prepare_definition`.
+    prepared under its spec `name`; its options live in the spec, so `options` must be empty. A simulated
+    dataset without a source is simulated first (`source_folder`). See `prepare_definition`.
     """
     if (name is None) == (spec is None):
         raise ConfigError("give either a registered dataset name or a spec file")
@@ -69,8 +71,22 @@ def prepare(
         return prepare_definition(definition, loader, source_dir, workdir, {}, progress, force)
     definition = get_dataset(name)
     options = {**DEFAULT_OPTIONS.get(definition.loader, {}), **(options or {})}
-    source_dir = resolve_source(definition.folder, source)
+    source_dir = source_folder(definition, source, workdir)
     return prepare_definition(definition, get_loader(definition), source_dir, workdir, options, progress, force)
+
+
+def source_folder(definition: DatasetDefinition, source: str | Path | None, workdir: str | Path | None) -> Path:
+    """Where a registered dataset's files are: `source`, else `$SURFCLASS_DATA/<folder>`.
+
+    A simulated dataset (its definition has `generate`) without either is simulated into
+    `<workdir>/sources/<folder>` first; the simulator is deterministic, so unchanged files stay up to date.
+    """
+    configured = os.environ.get(DATA_ENV) and (Path(os.environ[DATA_ENV]) / definition.folder).is_dir()
+    if source is None and definition.generate and not configured:
+        folder = resolve_workdir(workdir) / "sources" / definition.folder
+        write_demo_logs(folder, **definition.generate)
+        return folder
+    return resolve_source(definition.folder, source)
 
 
 def prepare_definition(
