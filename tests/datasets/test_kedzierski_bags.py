@@ -176,7 +176,8 @@ def test_bag_and_export_paths_agree_on_one_run(tmp_path, wheels):
     interior = (time >= first) & (time <= last)
     assert (~interior).sum() <= 12
     servo = [c for c in from_bags.columns if c.startswith(("wheel_", "estimated_", "mean_power", "robot_omega"))]
-    np.testing.assert_allclose(from_bags.loc[interior, servo], from_export.loc[interior, servo], atol=1e-6)
+    # both paths compute in float32, in a different order: a few ulps of values near 1 apart (numpy-version dependent)
+    np.testing.assert_allclose(from_bags.loc[interior, servo], from_export.loc[interior, servo], atol=4e-6)
     assert np.abs(from_bags[servo] - from_export[servo]).to_numpy().max() < 0.2  # the ends: within one sample step
 
 
