@@ -14,6 +14,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from surfclass.baselines import BASELINES
 from surfclass.datasets import list_datasets
 from surfclass.datasets.store import PreparedDataset, dataset_info, prepare
 from surfclass.errors import ConfigError, SurfclassError
@@ -28,6 +29,9 @@ F = TypeVar("F", bound=Callable[..., Any])
 JsonOption = Annotated[bool, typer.Option("--json", help="Machine-readable output on stdout.")]
 PreparedArgument = Annotated[str, typer.Argument(help="A prepared dataset.")]
 ModelOption = Annotated[str, typer.Option(help="rnn, cnn, transformer or mamba.")]
+TrainModelOption = Annotated[
+    str, typer.Option(help=f"rnn, cnn, transformer, mamba, or a classical baseline: {', '.join(BASELINES)}.")
+]
 FeaturesOption = Annotated[str, typer.Option(help="Feature set (see `surfclass info`).")]
 ProtocolOption = Annotated[str, typer.Option(help=f"Split protocol: {', '.join(PROTOCOLS)}.")]
 ChunkSecondsOption = Annotated[float, typer.Option(help="Chunk duration of the paper protocol (s).")]
@@ -216,7 +220,7 @@ def read_params(path: Path | None) -> dict[str, Any]:
 @reports_errors
 def train_command(
     dataset: PreparedArgument,
-    model: ModelOption,
+    model: TrainModelOption,
     features: FeaturesOption,
     protocol: ProtocolOption = "paper",
     chunk_seconds: ChunkSecondsOption = 10.0,
@@ -237,8 +241,12 @@ def train_command(
     as_json: JsonOption = False,
 ) -> None:
     """Train one model on one feature set; print the run directory (a bundle) and its metrics."""
+    from surfclass.models import list_models
     from surfclass.training import TrainConfig, train
 
+    valid = [*list_models(), *BASELINES]
+    if model not in valid:
+        raise ConfigError(f"unknown model {model!r}; valid models: {', '.join(valid)}")
     hyper = read_params(params)
     training_keys = {k: hyper.pop(k) for k in ("lr", "weight_decay", "batch_size") if k in hyper}
     tuned_seq_len = hyper.pop("seq_len", None)

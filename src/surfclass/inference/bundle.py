@@ -17,6 +17,7 @@ import numpy as np
 import torch
 from safetensors.torch import load_file
 
+from surfclass.baselines import is_baseline
 from surfclass.errors import ConfigError
 from surfclass.inference.predictor import BasePredictor
 from surfclass.io import read_json, save_tensors_atomic, write_json_atomic
@@ -68,13 +69,17 @@ def bundle_dir(path: str | Path) -> Path:
     return run_dir
 
 
-def load(path: str | Path) -> Predictor:
-    """Rebuild the PyTorch predictor of a bundle directory (or its bundle.json).
+def load(path: str | Path) -> BasePredictor:
+    """Rebuild the PyTorch predictor of a bundle directory (or its bundle.json); a baseline's for a baseline bundle.
 
     `surfclass.inference.onnx.load_onnx` gives the same predictor running onnxruntime instead.
     """
     run_dir = bundle_dir(path)
     meta = read_json(run_dir / BUNDLE_FILE)
+    if is_baseline(meta["model"]["name"]):
+        from surfclass.baselines.predictor import load_baseline
+
+        return load_baseline(run_dir, meta)
     model = create_model(
         meta["model"]["name"],
         input_dim=len(meta["features"]["columns"]),

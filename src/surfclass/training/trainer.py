@@ -19,6 +19,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from torch import nn
 
 from surfclass import __version__
+from surfclass.baselines import is_baseline
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.evaluation.metrics import classification_metrics
@@ -63,7 +64,8 @@ def train(
     """Train, select on validation, evaluate on test once, and write a bundle to the run directory.
 
     A finished run with the same configuration is returned as is (unless `force`); an unfinished
-    one continues from its last completed epoch with `resume`.
+    one continues from its last completed epoch with `resume`. A classical baseline (`surfclass.baselines`)
+    is fitted in one go on the same windows and written as the same kind of run directory.
     """
     run_dir = run_directory(config, workdir)
     if (run_dir / BUNDLE_FILE).is_file() and not force:
@@ -79,6 +81,10 @@ def train(
         (run_dir / BUNDLE_FILE).unlink(missing_ok=True)
     run_dir.mkdir(parents=True, exist_ok=True)
     write_json_atomic(run_dir / CONFIG_FILE, config.to_dict())
+    if is_baseline(config.model):
+        from surfclass.baselines.fit import fit_baseline
+
+        return RunResult(run_dir, "trained", fit_baseline(config, run_dir, workdir, progress))
 
     if config.threads:
         torch.set_num_threads(config.threads)

@@ -1,0 +1,97 @@
+"""Train a baseline the way `surfclass.training.train` trains a deep model, and write the same run directory.
+
+Same windows (the deep models' feature set, split, scaler and `train_stride`), same metrics.json
+schema (val and test metrics, `training` figures), confusion.png and a bundle: bundle.json with the
+deep bundles' fields plus the baseline's state, and the state's own files (never pickle).
+"""
+
+from __future__ import annotations
+
+import time
+from contextlib import nullcontext
+from importlib.metadata import version
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from surfclass.baselines import baseline_module
+from surfclass.baselines.base import BaselineModel
+from surfclass.datasets.store import PreparedDataset
+from surfclass.errors import ConfigError
+from surfclass.evaluation.metrics import classification_metrics
+from surfclass.evaluation.plots import plot_confusion
+from surfclass.inference.bundle import BUNDLE_FILE, FORMAT_VERSION, library_versions
+from surfclass.inference.predictor import BATCH_SIZE
+from surfclass.io import write_json_atomic
+from surfclass.progress import STDERR
+from surfclass.training.config import TrainConfig
+from surfclass.training.data import window_data
+from surfclass.training.trainer import bundle_meta
+from surfclass.windows import WindowSet
+
+#: window length when none is given: the dataset's CNN length for the view, as the deep comparison uses
+SEQ_LEN_OF = "cnn"
+#: the libraries whose versions a baseline bundle records besides the package's own
+LIBRARIES = {"minirocket": ("aeon", "numba"), "gbm": ("lightgbm",)}
+
+
+def baseline_params(name: str, defaults: dict[str, Any], given: dict[str, Any]) -> dict[str, Any]:
+    """The defaults overridden by `given`; a ConfigError for a name the baseline does not have."""
+    unknown = sorted(set(given) - set(defaults))
+    if unknown:
+        raise ConfigError(
+            f"baseline {name!r} has no parameter(s) {', '.join(map(repr, unknown))}; valid ones: {', '.join(defaults)}"
+        )
+    return {**defaults, **given}
+
+
+def role_metrics(model: BaselineModel, windows: WindowSet, classes: list[str]) -> dict[str, Any]:
+    """Cross-entropy of the predicted probabilities and the classification metrics of one role's windows."""
+    probabilities = np.concatenate([model.probabilities(x) for x, _ in windows.batches(BATCH_SIZE)])
+    picked = probabilities[np.arange(len(windows)), windows.labels]
+    loss = float(-np.log(np.clip(picked, 1e-12, None)).mean())
+    return {"loss": loss, **classification_metrics(windows.labels, probabilities.argmax(axis=1), classes)}
+
+
+def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None, progress: bool) -> dict[str, Any]:
+    """Fit baseline `config.model` on the training windows, evaluate validation and test once, write the bundle.
+
+    Returns the metrics. bundle.json is written last: its presence marks a complete run.
+    """
+    module = baseline_module(config.model)
+    params = baseline_params(config.model, module.DEFAULT_PARAMS, config.params)
+    prepared = PreparedDataset.open(config.dataset, workdir)
+    view_name = prepared.definition.feature_set(config.features).view
+    seq_len = config.seq_len or prepared.definition.default_seq_len(view_name, SEQ_LEN_OF)
+    strides = {"train": config.train_stride, "val": config.train_stride}
+    data = window_data(prepared, config.features, config.split, seq_len, strides=strides)
+    train, classes = data.windows["train"], prepared.classes
+    missing = [classes[k] for k in sorted(set(range(len(classes))) - set(np.unique(train.labels).tolist()))]
+    if missing:
+        raise ConfigError(f"no training windows of class(es) {', '.join(missing)}: a baseline needs every class")
+
+    started = time.perf_counter()
+    status = STDERR.status(f"{config.model} {config.features}: fitting") if progress else nullcontext()
+    with status:
+        model = module.fit(
+            train, data.windows["val"], list(data.features.columns), len(classes), params, config.seed, config.threads
+        )
+    seconds = time.perf_counter() - started
+    metrics = {role: role_metrics(model, data.windows[role], classes) for role in ("val", "test")}
+    metrics["training"] = {
+        **model.summary(),
+        "best_val_loss": metrics["val"]["loss"],
+        "extended": False,
+        "seconds_this_session": seconds,
+        "seconds_total": seconds,
+        "train_windows": len(train),
+    }
+    title = f"{config.dataset} {config.features} {config.model} ({config.split.protocol} protocol)"
+    plot_confusion(metrics["test"]["confusion"], classes, run_dir / "confusion.png", title)
+    write_json_atomic(run_dir / "metrics.json", metrics)
+    meta = bundle_meta(config, prepared, data, params, metrics)
+    meta["model"]["state"] = model.save(run_dir)
+    versions = {**library_versions(), **{name: version(name) for name in LIBRARIES[config.model]}}
+    write_json_atomic(run_dir / BUNDLE_FILE, {"format": FORMAT_VERSION, **meta, "versions": versions})
+    return metrics

@@ -1,0 +1,141 @@
+"""MiniRocket (aeon, multivariate) features + a ridge classifier on standardised features.
+
+As MiniRocket's authors recommend, the ~10,000 features are standardised with the training windows'
+statistics and classified by `RidgeClassifierCV` (leave-one-out choice of the penalty over a small
+grid). The ridge gives scores, not probabilities: the predicted probabilities are the softmax of
+its decision function. The fitted MiniRocket arrays (channel combinations, dilations, features per
+dilation, biases), the feature statistics and the ridge coefficients are stored in model.safetensors.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from aeon.transformations.collection.convolution_based import MiniRocket
+from aeon.utils.validation import check_n_jobs
+from numpy.typing import NDArray
+from safetensors.numpy import load_file, save_file
+from scipy.special import softmax
+from sklearn.linear_model import RidgeClassifierCV
+from sklearn.preprocessing import StandardScaler
+
+from surfclass.baselines.base import window_features
+from surfclass.inference.predictor import BATCH_SIZE
+from surfclass.io import replacing
+from surfclass.windows import WindowSet
+
+WEIGHTS_FILE = "model.safetensors"
+#: MiniRocket's kernels have 9 taps: shorter windows are zero-padded at their start (zero is the training mean)
+MIN_LENGTH = 9
+#: names of the arrays of aeon's fitted `MiniRocket.parameters`, in its order
+PARAMETERS = ("n_channels_per_combination", "channel_indices", "dilations", "n_features_per_dilation", "biases")
+DEFAULT_PARAMS: dict[str, Any] = {
+    "n_kernels": 10_000,
+    "max_dilations_per_kernel": 32,
+    "alphas": np.logspace(-3, 3, 10).tolist(),
+}
+
+
+def channels_first(windows: NDArray) -> NDArray:
+    """(batch, seq_len, channels) windows as aeon's (batch, channels, time), at least MIN_LENGTH long."""
+    x = np.ascontiguousarray(np.asarray(windows, dtype=np.float32).transpose(0, 2, 1))
+    pad = MIN_LENGTH - x.shape[2]
+    return np.pad(x, ((0, 0), (0, 0), (pad, 0))) if pad > 0 else x
+
+
+class MiniRocketModel:
+    """A fitted MiniRocket transform, its feature statistics and the ridge classifier over them."""
+
+    def __init__(self, transform: MiniRocket, arrays: dict[str, NDArray], alpha: float) -> None:
+        self.transform = transform
+        #: feature_mean, feature_scale, coef (classes or 1, features), intercept
+        self.arrays = arrays
+        self.alpha = alpha
+
+    def features(self, windows: NDArray) -> NDArray:
+        """Standardised MiniRocket features (batch, features) of scaled windows."""
+        raw = self.transform.transform(channels_first(windows))
+        return (raw - self.arrays["feature_mean"]) / self.arrays["feature_scale"]
+
+    def probabilities(self, windows: NDArray) -> NDArray:
+        """Softmax of the ridge decision function (not calibrated probabilities) of scaled windows."""
+        scores = self.features(windows) @ self.arrays["coef"].T + self.arrays["intercept"]
+        if scores.shape[1] == 1:  # two classes: one score, positive for the second
+            scores = np.hstack([-scores, scores])
+        return softmax(scores, axis=1)
+
+    def save(self, run_dir: Path) -> dict[str, Any]:
+        """Write the MiniRocket parameters and the ridge arrays as safetensors; the state for bundle.json."""
+        tensors = {f"minirocket.{name}": np.ascontiguousarray(a) for name, a in self._parameters().items()}
+        tensors.update({f"ridge.{name}": np.ascontiguousarray(a) for name, a in self.arrays.items()})
+        with replacing(run_dir / WEIGHTS_FILE) as tmp:
+            save_file(tensors, str(tmp))
+        return {"file": WEIGHTS_FILE, "alpha": self.alpha, "n_kernels": int(self.transform.n_kernels_)}
+
+    def summary(self) -> dict[str, Any]:
+        """One pass over the training windows; fitted numbers: biases, feature statistics and ridge."""
+        return {
+            "epochs": 1,
+            "best_epoch": 1,
+            "stopped_early": False,
+            "features": int(self.arrays["coef"].shape[1]),
+            "alpha": self.alpha,
+            "parameters": int(self.transform.parameters[4].size + sum(a.size for a in self.arrays.values())),
+        }
+
+    def _parameters(self) -> dict[str, NDArray]:
+        return dict(zip(PARAMETERS, self.transform.parameters, strict=True))
+
+
+def _transform(params: dict[str, Any], threads: int | None, seed: int) -> MiniRocket:
+    return MiniRocket(
+        n_kernels=params["n_kernels"],
+        max_dilations_per_kernel=params["max_dilations_per_kernel"],
+        n_jobs=threads or -1,
+        random_state=seed,
+    )
+
+
+def fit(
+    train: WindowSet,
+    val: WindowSet,
+    columns: list[str],
+    num_classes: int,
+    params: dict[str, Any],
+    seed: int,
+    threads: int | None,
+) -> MiniRocketModel:
+    """Fit MiniRocket, standardise its features of the training windows and fit the ridge on them.
+
+    MiniRocket draws each bias from one random training window per kernel and dilation: it is fitted
+    on a seeded sample of at most BATCH_SIZE training windows, which bounds memory for any data size.
+    The validation windows are not used (the ridge penalty is chosen by leave-one-out).
+    """
+    sample = np.sort(np.random.default_rng(seed).permutation(len(train))[:BATCH_SIZE])
+    transform = _transform(params, threads, seed).fit(channels_first(train.gather(sample)[0]))
+    features = window_features(train, lambda x: transform.transform(channels_first(x)))
+    scaler = StandardScaler(copy=False).fit(features)  # a constant feature keeps scale 1
+    features = scaler.transform(features)
+    ridge = RidgeClassifierCV(alphas=params["alphas"]).fit(features, train.labels)
+    arrays = {
+        "feature_mean": scaler.mean_.astype(np.float32),
+        "feature_scale": scaler.scale_.astype(np.float32),
+        "coef": ridge.coef_.astype(np.float32),
+        "intercept": ridge.intercept_.astype(np.float32),
+    }
+    return MiniRocketModel(transform, arrays, float(ridge.alpha_))
+
+
+def load(run_dir: Path, model: dict[str, Any]) -> MiniRocketModel:
+    """The model saved by `MiniRocketModel.save`: aeon's MiniRocket with the fitted attributes its fit sets."""
+    state = model["state"]
+    tensors = load_file(str(run_dir / state["file"]))
+    transform = _transform(model["params"], None, 0)
+    transform.parameters = tuple(tensors[f"minirocket.{name}"] for name in PARAMETERS)
+    transform.n_kernels_ = state["n_kernels"]
+    transform._n_jobs = check_n_jobs(transform.n_jobs)
+    transform.is_fitted = True
+    arrays = {name: tensors[f"ridge.{name}"] for name in ("feature_mean", "feature_scale", "coef", "intercept")}
+    return MiniRocketModel(transform, arrays, float(state["alpha"]))

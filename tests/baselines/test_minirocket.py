@@ -1,0 +1,39 @@
+"""MiniRocket: short windows padded to its 9 taps, and a saved model restored to identical features and scores."""
+
+import numpy as np
+from safetensors.numpy import load_file
+
+from surfclass.baselines import minirocket
+from surfclass.windows import WindowSet
+
+
+def test_short_windows_are_zero_padded_at_their_start():
+    windows = np.arange(2 * 8 * 3, dtype=np.float32).reshape(2, 8, 3)
+    first = minirocket.channels_first(windows)
+    assert first.shape == (2, 3, 9) and first.dtype == np.float32
+    np.testing.assert_array_equal(first[:, :, 0], 0.0)
+    np.testing.assert_array_equal(first[:, :, 1:], windows.transpose(0, 2, 1))
+    assert minirocket.channels_first(np.zeros((1, 12, 2))).shape == (1, 2, 12)
+
+
+def test_saved_model_restores_aeons_parameters_and_scores(tmp_path):
+    rng = np.random.default_rng(0)
+    data = rng.normal(size=(3000, 4)).astype(np.float32)
+    labels = np.repeat(np.arange(3), 1000)
+    data[labels == 1, 0] += 1.0
+    data[labels == 2, 1] -= 1.0
+    train = WindowSet(data, labels, np.array([[0, 1000], [1000, 2000], [2000, 3000]]), seq_len=16, stride=5)
+    params = {**minirocket.DEFAULT_PARAMS, "n_kernels": 840}
+    model = minirocket.fit(train, train, ["a", "b", "c", "d"], 3, params, seed=1, threads=1)
+    state = model.save(tmp_path)
+    tensors = load_file(str(tmp_path / state["file"]))
+    for name, fitted in zip(minirocket.PARAMETERS, model.transform.parameters, strict=True):
+        np.testing.assert_array_equal(tensors[f"minirocket.{name}"], fitted)
+        assert tensors[f"minirocket.{name}"].dtype == fitted.dtype
+    restored = minirocket.load(tmp_path, {"params": params, "state": state})
+    x, y = train.gather(np.arange(len(train)))
+    np.testing.assert_array_equal(restored.features(x), model.features(x))
+    probabilities = restored.probabilities(x)
+    np.testing.assert_array_equal(probabilities, model.probabilities(x))
+    np.testing.assert_allclose(probabilities.sum(axis=1), 1.0, rtol=1e-6)
+    assert model.summary()["features"] == 840 and (probabilities.argmax(axis=1) == y).mean() > 0.9
