@@ -18,6 +18,7 @@ from surfclass.baselines import BASELINES
 from surfclass.datasets import list_datasets
 from surfclass.datasets.store import PreparedDataset, dataset_info, prepare
 from surfclass.errors import ConfigError, SurfclassError
+from surfclass.paths import resolve_workdir
 from surfclass.splits import PROTOCOLS, SplitConfig, get_split, split_path
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="Surface classification from energy signals.")
@@ -344,6 +345,25 @@ def split_list(text: str | None) -> tuple[str, ...] | None:
     return tuple(part.strip() for part in text.split(",") if part.strip()) if text else None
 
 
+def step_printer(total: int) -> Callable[[str, dict[str, Any]], None]:
+    """Prints one line per finished reproduction step: its result and wall time."""
+    from surfclass.progress import STDERR
+
+    done = 0
+
+    def report(label: str, record: dict[str, Any]) -> None:
+        nonlocal done
+        done += 1
+        runs = record.get("runs")
+        if runs:
+            result = f"test accuracy {sum(r['test_accuracy'] for r in runs) / len(runs):.4f}"
+        else:
+            result = f"window {record['seq_len']} rows ({record['seq_seconds']:.2f} s)"
+        STDERR.print(f"[{done}/{total}] {label}: {result} ({record['wall_seconds']:.0f} s)")
+
+    return report
+
+
 @app.command("reproduce")
 @reports_errors
 def reproduce_command(
@@ -352,6 +372,7 @@ def reproduce_command(
     protocol: Annotated[str, typer.Option(help="Comma-separated protocols: paper, runs.")] = "paper",
     seeds: Annotated[int, typer.Option(help="Training seeds per cell (mean ± std).")] = 1,
     models: Annotated[str | None, typer.Option(help="Comma-separated models (default: the four deep ones).")] = None,
+    baselines: Annotated[bool, typer.Option(help="Add the classical baselines (gbm, minirocket) as columns.")] = False,
     sets: Annotated[str | None, typer.Option(help="Comma-separated feature sets (default: the paper's rows).")] = None,
     results: Annotated[Path, typer.Option(help="Folder of the tables and plots.")] = Path("results"),
     chunk_seconds: ChunkSecondsOption = 10.0,
@@ -361,7 +382,7 @@ def reproduce_command(
     workdir: WorkdirOption = None,
 ) -> None:
     """Tune, train and evaluate every cell of a dataset's paper table; skip finished cells; write the tables."""
-    from surfclass.progress import STDERR
+    from surfclass.baselines import BASELINES
     from surfclass.reproduce import DEEP_MODELS, ReproduceConfig, Reproduction, get_budget, write_report
 
     config = ReproduceConfig(
@@ -369,7 +390,7 @@ def reproduce_command(
         budget=get_budget(budget),
         protocols=split_list(protocol) or (),
         seeds=seeds,
-        models=split_list(models) or DEEP_MODELS,
+        models=(split_list(models) or DEEP_MODELS) + (BASELINES if baselines else ()),
         feature_sets=split_list(sets),
         chunk_seconds=chunk_seconds,
         split_seed=split_seed,
@@ -379,23 +400,40 @@ def reproduce_command(
     reproduction = Reproduction(config, workdir)
     total = reproduction.pending()
     console.print(f"{dataset}: {total} step(s) to compute under the {budget} budget")
-    done = 0
-
-    def report(label: str, record: dict[str, Any]) -> None:
-        nonlocal done
-        done += 1
-        runs = record.get("runs")
-        result = (
-            f"test accuracy {sum(r['test_accuracy'] for r in runs) / len(runs):.4f}"
-            if runs
-            else (f"window {record['seq_len']} rows ({record['seq_seconds']:.2f} s)")
-        )
-        STDERR.print(f"[{done}/{total}] {label}: {result} ({record['wall_seconds']:.0f} s)")
-
-    reproduction.on_step = report
+    reproduction.on_step = step_printer(total)
     reproduction.run()
     paths = write_report(reproduction, results)
     console.print(f"table: {paths['md']} (also {paths['csv'].name}, {paths['json'].name} and plots)")
+
+
+@app.command("demo")
+@reports_errors
+def demo_command(
+    workdir: WorkdirOption = None,
+    results: Annotated[Path | None, typer.Option(help="Report folder (default: <workdir>/demo-results).")] = None,
+    threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
+) -> None:
+    """Simulate a robot on five surfaces, then tune, train and evaluate a CNN and a GRU on it (under two minutes)."""
+    from surfclass.reproduce import write_report
+    from surfclass.reproduce.demo import demo_reproduction, demo_results_dir
+    from surfclass.reproduce.report import MODEL_TITLES
+
+    reproduction = demo_reproduction(workdir, threads=threads)
+    reproduction.on_step = step_printer(reproduction.pending())
+    reproduction.run()
+    paths = write_report(reproduction, demo_results_dir(workdir, results))
+    config = reproduction.config
+    cells = {(r["features"], r["model"]): r for r in reproduction.cell_records()}
+    table = Table(title="demo: test accuracy (paper protocol, seed 0)")
+    table.add_column("feature set")
+    for model in config.models:
+        table.add_column(MODEL_TITLES.get(model, model), justify="right")
+    for features in config.feature_sets or ():
+        table.add_row(features, *(f"{cells[(features, m)]['runs'][0]['test_accuracy']:.3f}" for m in config.models))
+    console.print(table)
+    console.print(
+        f"report: {paths['md']} (plots beside it); runs and bundles under {resolve_workdir(workdir)}/runs/demo"
+    )
 
 
 @app.command("evaluate")

@@ -8,6 +8,7 @@ and the prepare options. `input_plan` turns that record into an `InputPlan`: the
 - borealtc: `derive_energy_features` (Ke1, movedir, powerL/R from curL/R, velL/R). The `pro` view
   reads one stream, `motors` (6.5 Hz); the `imu` view reads `imu` (100 Hz, the clock: one window row
   per sample) and `motors`, put onto the IMU times as in prepare (zero-order hold by default);
+- demo: the same as borealtc, with the motor view called `motors` (20 Hz);
 - kedzierski: `derive_wheel_features` (estimated_power.k, side means, robot_omega) on one `imu`
   stream holding the 100 Hz grid channels (IMU, wheel_load.k and wheel_angular_velocity.k);
 - belyaev-kushnarev: the no-filter sets, with Ke1, m{i}vol and m{i}pow from the generic derived
@@ -25,6 +26,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -126,7 +128,9 @@ def _check_known(features: Sequence[str], known: set[str], dataset: str) -> None
         raise ConfigError(f"{dataset}: no known raw or derived channel {', '.join(unknown)}")
 
 
-def _borealtc_plan(definition: DatasetDefinition, view: str, features: tuple[str, ...], options: dict) -> InputPlan:
+def _borealtc_plan(
+    definition: DatasetDefinition, view: str, features: tuple[str, ...], options: dict, motor_view: str = "pro"
+) -> InputPlan:
     derivation = Derivation(
         inputs=tuple(BOREALTC_PRO),
         outputs=tuple(BOREALTC_DERIVED),
@@ -134,8 +138,8 @@ def _borealtc_plan(definition: DatasetDefinition, view: str, features: tuple[str
     )
     _check_known(features, {*BOREALTC_PRO, *BOREALTC_IMU, *BOREALTC_DERIVED}, definition.name)
     derivations, raw = _needed(features, [derivation])
-    motors = Source("motors", definition.views["pro"].rate, _ordered(BOREALTC_PRO, raw))
-    if view == "pro":
+    motors = Source("motors", definition.views[motor_view].rate, _ordered(BOREALTC_PRO, raw))
+    if view == motor_view:
         sources: tuple[Source, ...] = (motors,)
     else:
         method = options.get("imu_alignment", "hold")
@@ -227,6 +231,7 @@ def _spec_plan(definition: DatasetDefinition, view: str, features: tuple[str, ..
 
 PLANS: dict[str, Callable[[DatasetDefinition, str, tuple[str, ...], dict], InputPlan]] = {
     "borealtc": _borealtc_plan,
+    "demo": partial(_borealtc_plan, motor_view="motors"),  # the simulator logs BorealTC's channels
     "kedzierski": _kedzierski_plan,
     "belyaev-kushnarev": _bk_plan,
     "spec": _spec_plan,

@@ -18,6 +18,7 @@ from typing import Any
 
 import optuna
 
+from surfclass.baselines import BASELINES, baseline_module, is_baseline
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.io import read_json, write_json_atomic
@@ -75,11 +76,7 @@ def reproduce_dir(workdir: str | Path | None, dataset: str, budget: Budget) -> P
 
 
 def known_models() -> list[str]:
-    """Deep models from the registry plus the classical baselines when their extra is installed."""
-    try:
-        from surfclass.baselines import BASELINES
-    except ModuleNotFoundError:
-        BASELINES = ()
+    """Deep models from the registry plus the classical baselines."""
     return [*list_models(), *BASELINES]
 
 
@@ -96,6 +93,8 @@ def make_plan(config: ReproduceConfig, prepared: PreparedDataset, reference: Ref
     unknown = [m for m in config.models if m not in known_models()]
     if unknown:
         raise ConfigError(f"unknown model(s) {unknown}; expected some of {', '.join(known_models())}")
+    for model in filter(is_baseline, config.models):
+        baseline_module(model)  # a missing extra is named before any work starts
     views = {name: definition.feature_set(name).view for name in sets}
     representative = {}
     for view in dict.fromkeys(views.values()):
