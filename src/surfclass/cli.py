@@ -379,6 +379,7 @@ def reproduce_command(
     split_seed: SplitSeedOption = 69,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
     jobs: Annotated[int, typer.Option(help="Tuning worker processes per study.")] = 1,
+    report_only: Annotated[bool, typer.Option(help="Only write the tables from the finished cells.")] = False,
     workdir: WorkdirOption = None,
 ) -> None:
     """Tune, train and evaluate every cell of a dataset's paper table; skip finished cells; write the tables."""
@@ -399,9 +400,12 @@ def reproduce_command(
     )
     reproduction = Reproduction(config, workdir)
     total = reproduction.pending()
-    console.print(f"{dataset}: {total} step(s) to compute under the {budget} budget")
-    reproduction.on_step = step_printer(total)
-    reproduction.run()
+    if report_only:
+        console.print(f"{dataset}: {total} step(s) not computed under the {budget} budget are left out")
+    else:
+        console.print(f"{dataset}: {total} step(s) to compute under the {budget} budget")
+        reproduction.on_step = step_printer(total)
+        reproduction.run()
     paths = write_report(reproduction, results)
     console.print(f"table: {paths['md']} (also {paths['csv'].name}, {paths['json'].name} and plots)")
 

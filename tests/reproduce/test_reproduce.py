@@ -4,7 +4,9 @@ import csv
 import json
 
 import pytest
+from typer.testing import CliRunner
 
+from surfclass.cli import app
 from surfclass.datasets.store import prepare
 from surfclass.errors import ConfigError
 from surfclass.reproduce import BUDGETS, Budget, ReproduceConfig, Reproduction, get_budget, reproduce, write_report
@@ -189,3 +191,13 @@ def test_run_directories_follow_the_training_config(finished, workdir):
     bundle = json.loads((workdir / record["runs"][0]["run"] / "bundle.json").read_text())
     config = TrainConfig.from_dict(bundle["train_config"])
     assert run_directory(config, workdir) == workdir / record["runs"][0]["run"]
+
+
+def test_report_only_writes_the_table_of_what_is_finished(workdir, tmp_path):
+    args = ["reproduce", "borealtc", "--budget", "smoke", "--sets", "set_1", "--report-only"]
+    result = CliRunner().invoke(app, [*args, "--workdir", str(workdir), "--results", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert "borealtc: 8 step(s) not computed under the smoke budget are left out" in result.stdout
+    table = (tmp_path / "borealtc" / "table.md").read_text()
+    assert "Budget `smoke`" in table and "## paper protocol" not in table and "Wall time: 0.0 min" in table
+    assert json.loads((tmp_path / "borealtc" / "table.json").read_text())["cells"] == []
