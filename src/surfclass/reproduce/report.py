@@ -305,7 +305,7 @@ def plot_confusions(reproduction: Reproduction, records: list[dict[str, Any]], f
 def plot_vs_paper(reproduction: Reproduction, rows: list[dict[str, Any]], path: Path) -> Path | None:
     """Our accuracy against the paper's, one point per cell and protocol."""
     reference = reproduction.reference
-    if reference is None:
+    if reference is None or not any(reference.value(r["features"], r["model"]) is not None for r in rows):
         return None
     figure, axes = plt.subplots(figsize=(5.5, 5))
     for protocol, marker in (("paper", "o"), ("runs", "x")):
