@@ -168,3 +168,15 @@ def test_baselines_learn_borealtc_set_1(borealtc, real_workdir, model, stride):
     result = train(config, workdir=real_workdir, progress=False)
     assert result.metrics["test"]["accuracy"] >= 0.8, result.metrics["test"]["accuracy"]
     assert result.metrics["training"]["train_windows"] > 2000 and result.metrics["test"]["windows"] > 8000
+
+
+def test_export_and_latency_benchmark_refuse_a_baseline_bundle(baseline_run):
+    from surfclass.bench.latency import bench_latency
+    from surfclass.inference.onnx import export_onnx
+
+    model = json.loads((baseline_run.path / "bundle.json").read_text())["model"]["name"]
+    message = f"{model} is a classical baseline: ONNX export and the latency benchmark are for the PyTorch models"
+    with pytest.raises(ConfigError, match=message):
+        export_onnx(baseline_run.path)
+    with pytest.raises(ConfigError, match=message):
+        bench_latency(baseline_run.path, repeats=1, pushes=1)

@@ -24,7 +24,7 @@ from torch.utils.flop_counter import FlopCounterMode, sdpa_flop_count
 
 from surfclass.errors import ConfigError
 from surfclass.inference.bundle import load
-from surfclass.inference.onnx import OnnxPredictor, onnx_bytes, require, synthetic_windows
+from surfclass.inference.onnx import OnnxPredictor, onnx_bytes, require, require_deep, synthetic_windows
 from surfclass.inference.predictor import BasePredictor
 
 MACS_COUNTED = "FlopCounterMode FLOPs / 2 (matmul, conv, attention; element-wise ops not counted)"
@@ -113,7 +113,7 @@ def bench_latency(
     previous = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:
-        predictor = load(bundle)
+        predictor = require_deep(load(bundle))
         runtimes: list[tuple[str, BasePredictor]] = [("torch", predictor)]
         try:
             require("onnxruntime", "onnx timing")

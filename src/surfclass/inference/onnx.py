@@ -69,6 +69,16 @@ def synthetic_windows(predictor: BasePredictor, count: int, seed: int = 0) -> ND
     return (mean + scale * noise).astype(np.float32)
 
 
+def require_deep(predictor: BasePredictor) -> Predictor:
+    """The predictor itself if it runs a PyTorch model; a ConfigError for a classical baseline's bundle."""
+    if not isinstance(predictor, Predictor):
+        raise ConfigError(
+            f"{predictor.meta['model']['name']} is a classical baseline: ONNX export and the latency benchmark "
+            "are for the PyTorch models (rnn, cnn, transformer, mamba)"
+        )
+    return predictor
+
+
 def onnx_bytes(predictor: Predictor, opset: int = DEFAULT_OPSET) -> bytes:
     """The serialised ONNX model of a PyTorch predictor, with the bundle metadata attached."""
     onnx = require("onnx", "ONNX export")
@@ -102,7 +112,7 @@ def onnx_bytes(predictor: Predictor, opset: int = DEFAULT_OPSET) -> bytes:
 
 def export_onnx(bundle: str | Path, out: str | Path | None = None, opset: int = DEFAULT_OPSET) -> Path:
     """Export a bundle's model to ONNX (default `<bundle>/model.onnx`), written atomically; returns the path."""
-    predictor = load(bundle)
+    predictor = require_deep(load(bundle))
     target = Path(out) if out is not None else bundle_dir(bundle) / ONNX_FILE
     data = onnx_bytes(predictor, opset)
     with replacing(target) as tmp:
