@@ -182,8 +182,9 @@ def protocol_section(reproduction: Reproduction, protocol: str, rows: list[dict[
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for features in plan.sets:
         seconds = [cell[(features, m)]["wall_seconds"] if (features, m) in cell else None for m in plan.models]
-        total = sum(s for s in seconds if s is not None)
-        lines.append(f"| {features} | " + " | ".join([*(fmt(s, 0) for s in seconds), f"{total:.0f}"]) + " |")
+        present = [s for s in seconds if s is not None]
+        total = fmt(sum(present), 0) if present else "–"
+        lines.append(f"| {features} | " + " | ".join([*(fmt(s, 0) for s in seconds), total]) + " |")
     return lines
 
 
@@ -247,17 +248,19 @@ def markdown(
     summary = goals(reproduction, rows)
     if summary:
         lines += ["## Against the paper (paper protocol)", ""]
+        pairs = summary["best_per_set"]
         lines.append(
-            f"- Best model per set ≥ the paper's best: {summary['sets_at_or_above_paper']} of"
-            f" {len(summary['best_per_set'])} sets ("
-            + ", ".join(f"{s} {v['ours']:.4f} vs {v['paper']:.4f}" for s, v in summary["best_per_set"].items())
-            + ")."
+            f"- Best model per set ≥ the paper's best: {summary['sets_at_or_above_paper']} of {len(pairs)} sets"
+            " with every deep model computed"
+            + (": " + ", ".join(f"{s} {v['ours']:.4f} vs {v['paper']:.4f}" for s, v in pairs.items()) if pairs else "")
+            + "."
         )
+        means = summary["model_means"]
         lines.append(
-            f"- Per-model mean ≥ the paper's: {summary['models_at_or_above_paper']} of"
-            f" {len(summary['model_means'])} models ("
-            + ", ".join(f"{m} {v['ours']:.4f} vs {v['paper']:.4f}" for m, v in summary["model_means"].items())
-            + ")."
+            f"- Per-model mean ≥ the paper's: {summary['models_at_or_above_paper']} of {len(means)} models"
+            " with every set computed"
+            + (": " + ", ".join(f"{m} {v['ours']:.4f} vs {v['paper']:.4f}" for m, v in means.items()) if means else "")
+            + "."
         )
         lines.append("")
     if stage1:
