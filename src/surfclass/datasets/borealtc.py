@@ -43,6 +43,14 @@ def derive_energy_features(motors: Mapping[str, ArrayLike], definition: DatasetD
     }
 
 
+def imu_alignment(options: dict[str, Any]) -> str:
+    """The prepare option that puts motor samples onto IMU rows (default zero-order hold), checked."""
+    method = options.get("imu_alignment", "hold")
+    if method not in ALIGN_METHODS:
+        raise DataError(f"unknown IMU alignment {method!r}; expected one of {', '.join(ALIGN_METHODS)}")
+    return method
+
+
 class BorealTCLoader:
     """Loader for the BorealTC folder layout; MIXED (and any excluded class) is left out."""
 
@@ -86,9 +94,7 @@ class BorealTCLoader:
     def load_run(
         self, definition: DatasetDefinition, run: RunSource, options: dict[str, Any]
     ) -> dict[str, pd.DataFrame]:
-        method = options.get("imu_alignment", "hold")
-        if method not in ALIGN_METHODS:
-            raise DataError(f"unknown IMU alignment {method!r}; expected one of {', '.join(ALIGN_METHODS)}")
+        method = imu_alignment(options)
         pro_file = run.files["pro"]
         pro = check_table(
             read_csv(pro_file, run.name), file=pro_file, run=run.name, columns=PRO_COLUMNS, time_column="time"

@@ -15,10 +15,10 @@ from typing import Any
 import pandas as pd
 
 from surfclass.datasets.base import RunSource, check_table, read_csv
-from surfclass.datasets.borealtc import IMU_COLUMNS, PRO_COLUMNS, derive_energy_features
+from surfclass.datasets.borealtc import IMU_COLUMNS, PRO_COLUMNS, derive_energy_features, imu_alignment
 from surfclass.datasets.definition import DatasetDefinition
 from surfclass.errors import DataError
-from surfclass.features.align import ALIGN_METHODS, align
+from surfclass.features.align import align
 
 RUN_FILE = re.compile(r"^(motors|imu)_(\d+)\.csv$")
 
@@ -66,9 +66,7 @@ class DemoLoader:
     def load_run(
         self, definition: DatasetDefinition, run: RunSource, options: dict[str, Any]
     ) -> dict[str, pd.DataFrame]:
-        method = options.get("imu_alignment", "hold")
-        if method not in ALIGN_METHODS:
-            raise DataError(f"unknown IMU alignment {method!r}; expected one of {', '.join(ALIGN_METHODS)}")
+        method = imu_alignment(options)
         motors = read_log(run.files["motors"], run.name, PRO_COLUMNS)
         imu = read_log(run.files["imu"], run.name, IMU_COLUMNS)
         motor_time = motors["time"].to_numpy()
