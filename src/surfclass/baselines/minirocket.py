@@ -1,9 +1,9 @@
 """MiniRocket (aeon, multivariate) features + a ridge classifier on standardised features.
 
 As MiniRocket's authors recommend, the ~10,000 features are standardised with the training windows'
-statistics and classified by `RidgeClassifierCV` (leave-one-out choice of the penalty over a small
-grid). The ridge gives scores, not probabilities: the predicted probabilities are the softmax of
-its decision function. The fitted MiniRocket arrays (channel combinations, dilations, features per
+statistics and classified by a ridge classifier over a small grid of penalties (`surfclass.baselines.ridge`:
+the penalty of least squared error on the validation windows). The ridge gives scores, not
+probabilities: the predicted probabilities are the softmax of its decision function. The fitted MiniRocket arrays (channel combinations, dilations, features per
 dilation, biases), the feature statistics and the ridge coefficients are stored in model.safetensors.
 """
 
@@ -18,10 +18,11 @@ from aeon.utils.validation import check_n_jobs
 from numpy.typing import NDArray
 from safetensors.numpy import load_file, save_file
 from scipy.special import softmax
-from sklearn.linear_model import RidgeClassifierCV
 from sklearn.preprocessing import StandardScaler
+from threadpoolctl import threadpool_limits
 
 from surfclass.baselines.base import window_features
+from surfclass.baselines.ridge import fit_ridge
 from surfclass.inference.predictor import BATCH_SIZE
 from surfclass.io import replacing
 from surfclass.windows import WindowSet
@@ -48,11 +49,15 @@ def channels_first(windows: NDArray) -> NDArray:
 class MiniRocketModel:
     """A fitted MiniRocket transform, its feature statistics and the ridge classifier over them."""
 
-    def __init__(self, transform: MiniRocket, arrays: dict[str, NDArray], alpha: float) -> None:
+    def __init__(
+        self, transform: MiniRocket, arrays: dict[str, NDArray], alpha: float, val_errors: dict[float, float]
+    ) -> None:
         self.transform = transform
         #: feature_mean, feature_scale, coef (classes or 1, features), intercept
         self.arrays = arrays
         self.alpha = alpha
+        #: validation squared error of the ridge per penalty tried (empty for a loaded model)
+        self.val_errors = val_errors
 
     def features(self, windows: NDArray) -> NDArray:
         """Standardised MiniRocket features (batch, features) of scaled windows."""
@@ -82,6 +87,7 @@ class MiniRocketModel:
             "stopped_early": False,
             "features": int(self.arrays["coef"].shape[1]),
             "alpha": self.alpha,
+            "val_errors": {f"{alpha:g}": error for alpha, error in self.val_errors.items()},
             "parameters": int(self.transform.parameters[4].size + sum(a.size for a in self.arrays.values())),
         }
 
@@ -111,21 +117,23 @@ def fit(
 
     MiniRocket draws each bias from one random training window per kernel and dilation: it is fitted
     on a seeded sample of at most BATCH_SIZE training windows, which bounds memory for any data size.
-    The validation windows are not used (the ridge penalty is chosen by leave-one-out).
+    The ridge penalty is the one of least squared error on the validation windows' features.
     """
-    sample = np.sort(np.random.default_rng(seed).permutation(len(train))[:BATCH_SIZE])
-    transform = _transform(params, threads, seed).fit(channels_first(train.gather(sample)[0]))
-    features = window_features(train, lambda x: transform.transform(channels_first(x)))
-    scaler = StandardScaler(copy=False).fit(features)  # a constant feature keeps scale 1
-    features = scaler.transform(features)
-    ridge = RidgeClassifierCV(alphas=params["alphas"]).fit(features, train.labels)
+    with threadpool_limits(limits=threads):
+        sample = np.sort(np.random.default_rng(seed).permutation(len(train))[:BATCH_SIZE])
+        transform = _transform(params, threads, seed).fit(channels_first(train.gather(sample)[0]))
+        features = window_features(train, lambda x: transform.transform(channels_first(x)))
+        scaler = StandardScaler(copy=False).fit(features)  # a constant feature keeps scale 1
+        features = scaler.transform(features)
+        val_features = scaler.transform(window_features(val, lambda x: transform.transform(channels_first(x))))
+        ridge = fit_ridge(features, train.labels, val_features, val.labels, num_classes, params["alphas"])
     arrays = {
         "feature_mean": scaler.mean_.astype(np.float32),
         "feature_scale": scaler.scale_.astype(np.float32),
-        "coef": ridge.coef_.astype(np.float32),
-        "intercept": ridge.intercept_.astype(np.float32),
+        "coef": ridge.coef,
+        "intercept": ridge.intercept,
     }
-    return MiniRocketModel(transform, arrays, float(ridge.alpha_))
+    return MiniRocketModel(transform, arrays, ridge.alpha, ridge.val_errors)
 
 
 def load(run_dir: Path, model: dict[str, Any]) -> MiniRocketModel:
@@ -138,4 +146,4 @@ def load(run_dir: Path, model: dict[str, Any]) -> MiniRocketModel:
     transform._n_jobs = check_n_jobs(transform.n_jobs)
     transform.is_fitted = True
     arrays = {name: tensors[f"ridge.{name}"] for name in ("feature_mean", "feature_scale", "coef", "intercept")}
-    return MiniRocketModel(transform, arrays, float(state["alpha"]))
+    return MiniRocketModel(transform, arrays, float(state["alpha"]), {})
