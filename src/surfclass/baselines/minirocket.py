@@ -3,8 +3,9 @@
 As MiniRocket's authors recommend, the ~10,000 features are standardised with the training windows'
 statistics and classified by a ridge classifier over a small grid of penalties (`surfclass.baselines.ridge`:
 the penalty of least squared error on the validation windows). The ridge gives scores, not
-probabilities: the predicted probabilities are the softmax of its decision function. The fitted MiniRocket arrays (channel combinations, dilations, features per
-dilation, biases), the feature statistics and the ridge coefficients are stored in model.safetensors.
+probabilities: the predicted probabilities are the softmax of its decision function. The fitted
+MiniRocket arrays (channel combinations, dilations, features per dilation, biases), the feature
+statistics and the ridge coefficients are stored in model.safetensors.
 """
 
 from __future__ import annotations
