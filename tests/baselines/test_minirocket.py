@@ -37,3 +37,15 @@ def test_saved_model_restores_aeons_parameters_and_scores(tmp_path):
     np.testing.assert_array_equal(probabilities, model.probabilities(x))
     np.testing.assert_allclose(probabilities.sum(axis=1), 1.0, rtol=1e-6)
     assert model.summary()["features"] == 840 and (probabilities.argmax(axis=1) == y).mean() > 0.9
+
+
+def test_a_penalty_at_the_edge_of_the_grid_is_reported(capsys):
+    rng = np.random.default_rng(1)
+    data = rng.normal(size=(1200, 2)).astype(np.float32)
+    labels = np.repeat(np.arange(2), 600)
+    data[labels == 1, 0] += 2.0
+    train = WindowSet(data, labels, np.array([[0, 600], [600, 1200]]), seq_len=12, stride=6)
+    params = {**minirocket.DEFAULT_PARAMS, "n_kernels": 84, "alphas": [1e-3, 1e-2]}
+    model = minirocket.fit(train, train, ["a", "b"], 2, params, seed=0, threads=1)
+    assert model.alpha in (1e-3, 1e-2) and set(model.summary()["val_errors"]) == {"0.001", "0.01"}
+    assert f"the ridge penalty {model.alpha:g} is at the edge of the grid 0.001 … 0.01" in capsys.readouterr().err

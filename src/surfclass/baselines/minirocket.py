@@ -26,6 +26,7 @@ from surfclass.baselines.base import window_features
 from surfclass.baselines.ridge import fit_ridge
 from surfclass.inference.predictor import BATCH_SIZE
 from surfclass.io import replacing
+from surfclass.progress import STDERR
 from surfclass.windows import WindowSet
 
 WEIGHTS_FILE = "model.safetensors"
@@ -36,7 +37,8 @@ PARAMETERS = ("n_channels_per_combination", "channel_indices", "dilations", "n_f
 DEFAULT_PARAMS: dict[str, Any] = {
     "n_kernels": 10_000,
     "max_dilations_per_kernel": 32,
-    "alphas": np.logspace(-3, 3, 10).tolist(),
+    #: 10⁻³ … 10⁶ in half decades: on ~10,000 standardised features the validation error often falls up to 10³
+    "alphas": np.logspace(-3, 6, 19).tolist(),
 }
 
 
@@ -128,6 +130,11 @@ def fit(
         features = scaler.transform(features)
         val_features = scaler.transform(window_features(val, lambda x: transform.transform(channels_first(x))))
         ridge = fit_ridge(features, train.labels, val_features, val.labels, num_classes, params["alphas"])
+    if ridge.alpha in (min(params["alphas"]), max(params["alphas"])):
+        STDERR.print(
+            f"warning: the ridge penalty {ridge.alpha:g} is at the edge of the grid {min(params['alphas']):g}"
+            f" … {max(params['alphas']):g}; a wider grid of `alphas` in --params may fit better"
+        )
     arrays = {
         "feature_mean": scaler.mean_.astype(np.float32),
         "feature_scale": scaler.scale_.astype(np.float32),
