@@ -11,7 +11,7 @@ from surfclass.datasets.store import prepare
 from surfclass.errors import ConfigError
 from surfclass.reproduce import BUDGETS, Budget, ReproduceConfig, Reproduction, get_budget, reproduce, write_report
 from surfclass.reproduce.reference import reference_for
-from surfclass.reproduce.report import accuracy_text, goals, summarise_cell
+from surfclass.reproduce.report import accuracy_text, goals, step_seconds, summarise_cell
 from surfclass.training.config import TrainConfig
 from surfclass.training.trainer import run_directory
 from tests.datasets.borealtc_fixtures import write_borealtc_fixture
@@ -134,7 +134,7 @@ def test_report_tables_agree_with_the_records(finished, tmp_path):
     meta = json.loads(paths["json"].read_text())
     assert meta["protocols"] == ["paper", "runs"] and meta["seeds"] == 2
     assert meta["seconds_total"] == pytest.approx(
-        sum(r["wall_seconds"] for r in meta["stage1"]) + sum(r["wall_seconds"] for r in meta["cells"])
+        sum(step_seconds(r) for r in meta["stage1"]) + sum(r["time_seconds"] for r in meta["cells"])
     )
     for name in ("confusion-paper-set_1", "confusion-runs-set_4", "vs_paper"):
         assert paths[name].stat().st_size > 1000
@@ -144,6 +144,15 @@ def cell(features, model, accuracies, protocol="paper"):
     runs = [{"test_accuracy": a, "val_accuracy": a, "test_macro_f1": a} for a in accuracies]
     record = {"protocol": protocol, "features": features, "model": model, "runs": runs, "tuning": None}
     return {**record, "seq_len": 8, "seq_seconds": 1.2, "lr": 1e-3, "seconds": 10.0, "wall_seconds": 11.0}
+
+
+def test_a_resumed_step_counts_its_trial_and_epoch_times():
+    assert step_seconds(cell("set_1", "cnn", [0.9])) == 11.0  # one session: its wall time
+    assert step_seconds({**cell("set_1", "cnn", [0.9]), "seconds": 250.0}) == 250.0  # resumed after a kill
+    stage1 = {"tuning": {"seconds": 40.0}, "wall_seconds": 12.0}
+    assert step_seconds(stage1) == 40.0
+    row = summarise_cell({**cell("set_1", "cnn", [0.9]), "seconds": 250.0}, 0.9, 0.95)
+    assert (row["time_seconds"], row["wall_seconds"]) == (250.0, 11.0)
 
 
 def test_bold_marks_cells_above_the_authors_best_and_std_spans_seeds():
@@ -199,5 +208,5 @@ def test_report_only_writes_the_table_of_what_is_finished(workdir, tmp_path):
     assert result.exit_code == 0, result.output
     assert "borealtc: 8 step(s) not computed under the smoke budget are left out" in result.stdout
     table = (tmp_path / "borealtc" / "table.md").read_text()
-    assert "Budget `smoke`" in table and "## paper protocol" not in table and "Wall time: 0.0 min" in table
+    assert "Budget `smoke`" in table and "## paper protocol" not in table and "Time: 0.0 min" in table
     assert json.loads((tmp_path / "borealtc" / "table.json").read_text())["cells"] == []

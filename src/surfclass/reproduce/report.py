@@ -38,7 +38,7 @@ PROTOCOL_TEXT = {
 CSV_FIELDS = [
     "protocol", "features", "model", "accuracy_mean", "accuracy_std", "seeds", "paper_accuracy",
     "beats_authors_best", "val_accuracy_mean", "macro_f1_mean", "seq_len", "seq_seconds", "lr",
-    "tune_seconds", "train_seconds", "seconds", "wall_seconds",
+    "tune_seconds", "train_seconds", "seconds", "wall_seconds", "time_seconds",
 ]  # fmt: skip
 
 
@@ -55,6 +55,16 @@ def git_commit() -> str:
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
     return f"{commit}+dirty" if dirty else commit
+
+
+def step_seconds(record: dict[str, Any]) -> float:
+    """A step's time: its wall time, or the sum of its trial and epoch times where that is larger.
+
+    The wall time covers the last session only; the sums survive a kill and resume (and add up the
+    workers of a study run with several).
+    """
+    computed = record["seconds"] if "seconds" in record else record["tuning"]["seconds"]
+    return max(record["wall_seconds"], computed)
 
 
 def summarise_cell(record: dict[str, Any], reference_value: float | None, authors_best: float | None) -> dict[str, Any]:
@@ -79,13 +89,14 @@ def summarise_cell(record: dict[str, Any], reference_value: float | None, author
         "train_seconds": record["seconds"] - tune_seconds,
         "seconds": record["seconds"],
         "wall_seconds": record["wall_seconds"],
+        "time_seconds": step_seconds(record),
     }
 
 
 def header(reproduction: Reproduction, summary: list[dict[str, Any]], stage1: list[dict[str, Any]]) -> dict[str, Any]:
     config, budget = reproduction.config, reproduction.config.budget
     strides = {view: budget.stride(reproduction.prepared.view(view).rate) for view in reproduction.plan.representative}
-    stage1_seconds = sum(r["wall_seconds"] for r in stage1)
+    stage1_seconds = sum(step_seconds(r) for r in stage1)
     return {
         "dataset": config.dataset,
         "table": reproduction.reference.table if reproduction.reference else None,
@@ -101,8 +112,8 @@ def header(reproduction: Reproduction, summary: list[dict[str, Any]], stage1: li
         "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} CPUs, torch {torch.__version__}",
         "threads": config.threads,
         "seconds_stage1": stage1_seconds,
-        "seconds_cells": sum(row["wall_seconds"] for row in summary),
-        "seconds_total": stage1_seconds + sum(row["wall_seconds"] for row in summary),
+        "seconds_cells": sum(row["time_seconds"] for row in summary),
+        "seconds_total": stage1_seconds + sum(row["time_seconds"] for row in summary),
     }
 
 
@@ -132,7 +143,7 @@ def protocol_section(reproduction: Reproduction, protocol: str, rows: list[dict[
     baselines = [m for m in plan.models if not is_deep(m)]
     cell = {(r["features"], r["model"]): r for r in rows}
     head = ["Feature set", *(MODEL_TITLES.get(m, m) for m in deep), "Mean", "Best"]
-    head += [f"{MODEL_TITLES.get(m, m)} (wall)" for m in baselines]
+    head += [f"{MODEL_TITLES.get(m, m)} (time)" for m in baselines]
     lines = [f"## {protocol} protocol", "", PROTOCOL_TEXT[protocol].format(
         chunk=reproduction.config.chunk_seconds, seed=reproduction.config.split_seed), ""]  # fmt: skip
     if with_paper:
@@ -153,7 +164,7 @@ def protocol_section(reproduction: Reproduction, protocol: str, rows: list[dict[
         extra = []
         for model in baselines:
             row = cell.get((features, model))
-            extra.append("–" if row is None else f"{accuracy_text(row, with_paper)} ({row['wall_seconds']:.0f} s)")
+            extra.append("–" if row is None else f"{accuracy_text(row, with_paper)} ({row['time_seconds']:.0f} s)")
         lines.append(f"| {features} | " + " | ".join([*texts, mean_text, best_text, *extra]) + " |")
     means = []
     for model in [*deep]:
@@ -175,13 +186,13 @@ def protocol_section(reproduction: Reproduction, protocol: str, rows: list[dict[
         ]
     lines += [
         "",
-        f"Wall time per cell, {protocol} protocol (seconds: stage-2 tuning, training of every seed, test):",
+        f"Time per cell, {protocol} protocol (seconds: stage-2 tuning, training of every seed, test):",
         "",
     ]
     head = ["Feature set", *(MODEL_TITLES.get(m, m) for m in plan.models), "Sum"]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for features in plan.sets:
-        seconds = [cell[(features, m)]["wall_seconds"] if (features, m) in cell else None for m in plan.models]
+        seconds = [cell[(features, m)]["time_seconds"] if (features, m) in cell else None for m in plan.models]
         present = [s for s in seconds if s is not None]
         total = fmt(sum(present), 0) if present else "–"
         lines.append(f"| {features} | " + " | ".join([*(fmt(s, 0) for s in seconds), total]) + " |")
@@ -239,8 +250,9 @@ def markdown(
         f" split seed {meta['split_seed']}.",
         f"- Data fingerprint `{meta['data_fingerprint'][:16]}`; surfclass {meta['surfclass_version']},"
         f" commit `{meta['commit']}`; {meta['machine']}.",
-        f"- Wall time: {meta['seconds_total'] / 60:.1f} min in total ({meta['seconds_stage1'] / 60:.1f} min for"
-        f" stage 1, {meta['seconds_cells'] / 60:.1f} min for the cells), the sum of the steps' wall times.",
+        f"- Time: {meta['seconds_total'] / 60:.1f} min in total ({meta['seconds_stage1'] / 60:.1f} min for"
+        f" stage 1, {meta['seconds_cells'] / 60:.1f} min for the cells), the sum of the steps' times (wall time,"
+        " or the sum of trial and epoch times where larger: a step resumed after a kill).",
         "",
     ]
     for protocol in meta["protocols"]:
