@@ -60,29 +60,29 @@ def fit_ridge(
             gram = blas.dsyrk(1.0, rows.T, beta=1.0, c=gram, overwrite_c=1)  # upper triangle of rowsᵀ rows
             rhs += rows.T @ centred_targets[begin : begin + CHUNK]
         eigenvalues, vectors = eigh(gram, lower=False, driver="evd", overwrite_a=True, check_finite=False)
+        eigenvalues = np.clip(eigenvalues, 0.0, None)  # round-off can make a zero eigenvalue slightly negative
         projected = vectors.T @ rhs
 
         def coefficients(alpha: float) -> NDArray:
-            return vectors @ (projected / (np.clip(eigenvalues, 0.0, None) + alpha)[:, None])
+            return vectors @ (projected / (eigenvalues + alpha)[:, None])
 
     else:
         centred = features.astype(np.float64) - mean
         kernel = blas.dsyrk(1.0, centred.T, trans=1)  # upper triangle of centred centredᵀ
         eigenvalues, vectors = eigh(kernel, lower=False, driver="evd", overwrite_a=True, check_finite=False)
+        eigenvalues = np.clip(eigenvalues, 0.0, None)
         projected = vectors.T @ centred_targets
 
         def coefficients(alpha: float) -> NDArray:
-            return centred.T @ (vectors @ (projected / (np.clip(eigenvalues, 0.0, None) + alpha)[:, None]))
+            return centred.T @ (vectors @ (projected / (eigenvalues + alpha)[:, None]))
 
     val_centred = val_features.astype(np.float64) - mean
     val_targets = ridge_targets(val_labels, num_classes)
-    best: tuple[float, float, NDArray] | None = None
-    errors: dict[float, float] = {}
-    for alpha in alphas:
-        weights = coefficients(float(alpha))
-        errors[float(alpha)] = float(np.mean((val_centred @ weights + target_mean - val_targets) ** 2))
-        if best is None or errors[float(alpha)] < best[0]:
-            best = (errors[float(alpha)], float(alpha), weights)
-    _, alpha, weights = best
+    errors = {
+        float(alpha): float(np.mean((val_centred @ coefficients(float(alpha)) + target_mean - val_targets) ** 2))
+        for alpha in alphas
+    }
+    alpha = min(errors, key=errors.get)
+    weights = coefficients(alpha)
     intercept = target_mean - mean @ weights
     return RidgeFit(weights.T.astype(np.float32), intercept.astype(np.float32), alpha, errors)
