@@ -125,10 +125,13 @@ def fit(
     with threadpool_limits(limits=threads):
         sample = np.sort(np.random.default_rng(seed).permutation(len(train))[:BATCH_SIZE])
         transform = _transform(params, threads, seed).fit(channels_first(train.gather(sample)[0]))
-        features = window_features(train, lambda x: transform.transform(channels_first(x)))
-        scaler = StandardScaler(copy=False).fit(features)  # a constant feature keeps scale 1
-        features = scaler.transform(features)
-        val_features = scaler.transform(window_features(val, lambda x: transform.transform(channels_first(x))))
+
+        def raw_features(windows: WindowSet) -> NDArray:
+            return window_features(windows, lambda x: transform.transform(channels_first(x)))
+
+        scaler = StandardScaler(copy=False)  # a constant feature keeps scale 1
+        features = scaler.fit_transform(raw_features(train))
+        val_features = scaler.transform(raw_features(val))
         ridge = fit_ridge(features, train.labels, val_features, val.labels, num_classes, params["alphas"])
     if ridge.alpha in (min(params["alphas"]), max(params["alphas"])):
         STDERR.print(
