@@ -78,6 +78,24 @@ def test_epoch_rules():
         TrainConfig(dataset="d", model="cnn", features="f", batch_size=0)
 
 
+def test_run_name_hashes_the_resolved_parameters(monkeypatch):
+    from surfclass.models import _entry
+
+    base = TrainConfig(dataset="d", model="cnn", features="f")
+    defaults = _entry("cnn").defaults  # the registry's copy of the CNN's DEFAULT_PARAMS
+    # a default given explicitly is the same run; another value, or a changed default, is a new one
+    assert TrainConfig(dataset="d", model="cnn", features="f", params={"mlp_dim": defaults["mlp_dim"]}).run_name() == (
+        base.run_name()
+    )
+    assert TrainConfig(dataset="d", model="cnn", features="f", params={"mlp_dim": 7}).run_name() != base.run_name()
+    assert TrainConfig(dataset="d", model="cnn", features="f", weight_decay=1e-4).run_name() == base.run_name()
+    before = base.run_name()
+    monkeypatch.setitem(defaults, "mlp_dim", defaults["mlp_dim"] + 1)
+    assert base.run_name() != before
+    with pytest.raises(ConfigError, match="baseline 'gbm' has no parameter"):
+        TrainConfig(dataset="d", model="gbm", features="f", params={"depth": 3}).run_name()
+
+
 def test_bundle_round_trip_gives_identical_predictions(fixture_workdir):
     config = TrainConfig(
         dataset="borealtc",

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 from types import ModuleType
+from typing import Any
 
 from surfclass.errors import ConfigError
 
@@ -38,4 +39,15 @@ def baseline_module(name: str) -> ModuleType:
     return importlib.import_module(f"surfclass.baselines.{name}")
 
 
-__all__ = ["BASELINES", "INSTALL_HINT", "baseline_module", "is_baseline"]
+def baseline_params(name: str, given: dict[str, Any]) -> dict[str, Any]:
+    """Baseline `name`'s `DEFAULT_PARAMS` overridden by `given`; a ConfigError for a name it does not have."""
+    defaults = baseline_module(name).DEFAULT_PARAMS
+    unknown = sorted(set(given) - set(defaults))
+    if unknown:
+        raise ConfigError(
+            f"baseline {name!r} has no parameter(s) {', '.join(map(repr, unknown))}; valid ones: {', '.join(defaults)}"
+        )
+    return {**defaults, **given}
+
+
+__all__ = ["BASELINES", "INSTALL_HINT", "baseline_module", "baseline_params", "is_baseline"]

@@ -36,16 +36,6 @@ SEQ_LEN_OF = "cnn"
 LIBRARIES = {"minirocket": ("aeon", "numba"), "gbm": ("lightgbm",)}
 
 
-def baseline_params(name: str, defaults: dict[str, Any], given: dict[str, Any]) -> dict[str, Any]:
-    """The defaults overridden by `given`; a ConfigError for a name the baseline does not have."""
-    unknown = sorted(set(given) - set(defaults))
-    if unknown:
-        raise ConfigError(
-            f"baseline {name!r} has no parameter(s) {', '.join(map(repr, unknown))}; valid ones: {', '.join(defaults)}"
-        )
-    return {**defaults, **given}
-
-
 def role_metrics(model: BaselineModel, windows: WindowSet, classes: list[str]) -> dict[str, Any]:
     """Cross-entropy of the predicted probabilities and the classification metrics of one role's windows."""
     probabilities = np.concatenate([model.probabilities(x) for x, _ in windows.batches(BATCH_SIZE)])
@@ -60,7 +50,7 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
     Returns the metrics. bundle.json is written last: its presence marks a complete run.
     """
     module = baseline_module(config.model)
-    params = baseline_params(config.model, module.DEFAULT_PARAMS, config.params)
+    params = config.resolved_params()
     prepared = PreparedDataset.open(config.dataset, workdir)
     view_name = prepared.definition.feature_set(config.features).view
     seq_len = config.seq_len or prepared.definition.default_seq_len(view_name, SEQ_LEN_OF)

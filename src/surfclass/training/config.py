@@ -5,8 +5,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from surfclass.baselines import baseline_params, is_baseline
 from surfclass.errors import ConfigError
 from surfclass.io import sha256_json
+from surfclass.models import default_params
 from surfclass.splits import SplitConfig
 
 #: AdamW weight decay by model when not given (the paper's code defaults)
@@ -59,6 +61,12 @@ class TrainConfig:
             return self.weight_decay
         return DEFAULT_WEIGHT_DECAY.get(self.model, 1e-4)
 
+    def resolved_params(self) -> dict[str, Any]:
+        """The model's (or baseline's) default parameters overridden by `params`: what the run uses."""
+        if is_baseline(self.model):
+            return baseline_params(self.model, self.params)
+        return {**default_params(self.model), **self.params}
+
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
@@ -67,7 +75,10 @@ class TrainConfig:
         return cls(**{**raw, "split": SplitConfig(**raw["split"])})
 
     def run_name(self) -> str:
-        """Directory name: readable fields plus a hash of everything that changes the result."""
+        """Directory name: readable fields plus a hash of everything that changes the result.
+
+        The hash covers the resolved parameters and weight decay, so a changed default makes a new run."""
         identity = {k: v for k, v in self.to_dict().items() if k not in ("threads", "device")}
+        identity.update(params=self.resolved_params(), weight_decay=self.resolved_weight_decay)
         protocol = self.split.protocol
         return f"{self.model}-{self.features}-{protocol}-s{self.seed}-{sha256_json(identity)[:8]}"

@@ -26,7 +26,7 @@ from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.plots import plot_confusion, plot_curves
 from surfclass.inference.bundle import BUNDLE_FILE, save_bundle
 from surfclass.io import read_json, write_json_atomic, write_text_atomic
-from surfclass.models import create_model, default_params
+from surfclass.models import create_model
 from surfclass.paths import resolve_workdir
 from surfclass.progress import STDERR
 from surfclass.splits.scaling import scaler_to_dict
@@ -99,7 +99,7 @@ def train(
         seq_len,
         strides={"train": config.train_stride, "val": config.train_stride},
     )
-    params = {**default_params(config.model), **config.params}
+    params = config.resolved_params()
 
     torch.manual_seed(config.seed)
     model = create_model(config.model, len(data.features.columns), len(prepared.classes), seq_len, **params)
