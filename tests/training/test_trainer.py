@@ -35,12 +35,20 @@ def fixture_workdir(tmp_path_factory):
 @pytest.mark.parametrize("model", ["rnn", "cnn", "transformer", "mamba"])
 def test_each_model_learns_borealtc_set_1(borealtc, real_workdir, model):
     config = TrainConfig(
-        dataset="borealtc", model=model, features="set_1", epochs=8, extend_epochs=0, lr=3e-3, batch_size=256, threads=2
+        dataset="borealtc",
+        model=model,
+        features="set_1",
+        epochs=8,
+        extend_epochs=0,
+        lr=3e-3,
+        batch_size=256,
+        train_stride=2,
+        threads=2,
     )
     result = train(config, workdir=real_workdir, progress=False)
     assert result.metrics["test"]["accuracy"] >= 0.8, result.metrics["test"]["accuracy"]
     history = json.loads((result.path / "bundle.json").read_text())["metrics"]["training"]
-    assert history["epochs"] == 8 and history["train_windows"] > 20_000
+    assert history["epochs"] == 8 and history["train_windows"] > 10_000
 
 
 def test_kept_weights_are_the_best_on_validation(fixture_workdir):
@@ -105,6 +113,7 @@ def test_bundle_round_trip_gives_identical_predictions(fixture_workdir):
         extend_epochs=0,
         split=SplitConfig(chunk_seconds=5.0),
         seq_len=20,
+        train_stride=5,
     )
     result = train(config, workdir=fixture_workdir, progress=False)
     predictor = surfclass.load(result.path)
