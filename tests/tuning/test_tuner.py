@@ -3,6 +3,7 @@ trials of dead workers."""
 
 import json
 import time
+from datetime import datetime, timedelta
 from pathlib import Path
 
 import optuna
@@ -11,7 +12,7 @@ import pytest
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.splits import SplitConfig
-from surfclass.tuning import TuneConfig, tune
+from surfclass.tuning import TuneConfig, finished_trial_seconds, tune
 from surfclass.tuning.tuner import (
     FINISHED,
     LR_RANGE,
@@ -120,6 +121,19 @@ def test_running_trials_of_live_workers_count_towards_the_budget(workdir, tmp_pa
         objective_factory(config, workdir, storage)(late)
     run_worker(config, storage, workdir)
     assert len(trials_of(config, storage)) == 3  # no trial started
+
+
+def test_tuning_time_counts_complete_and_pruned_trials_only():
+    study = optuna.create_study()
+    start = datetime(2026, 1, 1)
+    states = {"COMPLETE": 30, "PRUNED": 12, "FAIL": 7200}  # a dead worker's trial failed two hours later
+    for state, seconds in states.items():
+        trial = optuna.trial.create_trial(
+            state=optuna.trial.TrialState[state], value=1.0 if state == "COMPLETE" else None
+        )
+        trial.datetime_start, trial.datetime_complete = start, start + timedelta(seconds=seconds)
+        study.add_trial(trial)
+    assert finished_trial_seconds(study) == 42.0
 
 
 def test_bad_stage():

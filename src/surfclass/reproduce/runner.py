@@ -29,7 +29,7 @@ from surfclass.reproduce.reference import Reference, reference_for
 from surfclass.splits import PROTOCOLS, SplitConfig
 from surfclass.training.config import TrainConfig
 from surfclass.training.trainer import train
-from surfclass.tuning import TuneConfig, tune
+from surfclass.tuning import TuneConfig, finished_trial_seconds, tune
 
 #: the paper's four deep models, in its column order
 DEEP_MODELS = ("rnn", "cnn", "mamba", "transformer")
@@ -206,7 +206,6 @@ class Reproduction:
         storage = self.storage(protocol)
         result = tune(tune_config, workdir=self.workdir, storage=storage, jobs=self.config.jobs)
         study = optuna.load_study(study_name=result.study_name, storage=storage)
-        trials = [t for t in study.get_trials(deepcopy=False) if t.datetime_complete and t.datetime_start]
         return {
             "study": result.study_name,
             "storage": storage,
@@ -214,8 +213,7 @@ class Reproduction:
             "best_params": result.best_params,
             "completed": result.completed,
             "pruned": result.pruned,
-            # compute time of the finished trials (sums over workers; survives a resume)
-            "seconds": sum((t.datetime_complete - t.datetime_start).total_seconds() for t in trials),
+            "seconds": finished_trial_seconds(study),
         }
 
     def tune_seq_len(self, protocol: str, model: str, view: str, features: str) -> dict[str, Any]:

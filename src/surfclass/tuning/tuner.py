@@ -214,6 +214,15 @@ def objective_factory(config: TuneConfig, workdir: str | Path | None, storage: s
     return objective
 
 
+def finished_trial_seconds(study: optuna.Study) -> float:
+    """Compute time of the study's complete and pruned trials, summed over workers (it survives a resume).
+
+    Failed trials are left out: a dead worker's trial fails when its death is noticed, often in a later
+    session, so its span measures the downtime, not compute."""
+    trials = study.get_trials(deepcopy=False, states=FINISHED)
+    return sum((t.datetime_complete - t.datetime_start).total_seconds() for t in trials)
+
+
 def create_study(config: TuneConfig, storage: str, worker: int = 0) -> optuna.Study:
     """Open (or create) the study; each worker samples with its own seed so workers do not repeat points."""
     return optuna.create_study(
