@@ -377,8 +377,9 @@ def reproduce_command(
     results: Annotated[Path, typer.Option(help="Folder of the tables and plots.")] = Path("results"),
     chunk_seconds: ChunkSecondsOption = 10.0,
     split_seed: SplitSeedOption = 69,
-    threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
+    threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads (per worker).")] = None,
     jobs: Annotated[int, typer.Option(help="Tuning worker processes per study.")] = 1,
+    workers: Annotated[int, typer.Option(help="Processes computing different models at once.")] = 1,
     report_only: Annotated[bool, typer.Option(help="Only write the tables from the finished cells.")] = False,
     workdir: WorkdirOption = None,
 ) -> None:
@@ -397,6 +398,7 @@ def reproduce_command(
         split_seed=split_seed,
         threads=threads,
         jobs=jobs,
+        workers=workers,
     )
     reproduction = Reproduction(config, workdir)
     total = reproduction.pending()
@@ -415,14 +417,15 @@ def reproduce_command(
 def demo_command(
     workdir: WorkdirOption = None,
     results: Annotated[Path | None, typer.Option(help="Report folder (default: <workdir>/demo-results).")] = None,
-    threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
+    threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads per worker (default: CPUs/workers).")] = None,
+    workers: Annotated[int, typer.Option(help="Processes training the two models at once.")] = 2,
 ) -> None:
     """Simulate a robot on five surfaces, then tune, train and evaluate a CNN and a GRU on it (under two minutes)."""
     from surfclass.reproduce import write_report
     from surfclass.reproduce.demo import demo_reproduction, demo_results_dir
     from surfclass.reproduce.report import MODEL_TITLES
 
-    reproduction = demo_reproduction(workdir, threads=threads)
+    reproduction = demo_reproduction(workdir, threads=threads, workers=workers)
     reproduction.on_step = step_printer(reproduction.pending())
     reproduction.run()
     paths = write_report(reproduction, demo_results_dir(workdir, results))

@@ -18,7 +18,7 @@ from tests.inference.conftest import run_rows
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
     work = tmp_path_factory.mktemp("demo") / "work"
-    result = CliRunner().invoke(app, ["demo", "--workdir", str(work), "--threads", "2"], env={"SURFCLASS_DATA": ""})
+    result = CliRunner().invoke(app, ["demo", "--workdir", str(work)], env={"SURFCLASS_DATA": ""})
     return work, result
 
 
@@ -31,8 +31,8 @@ def test_demo_prints_the_table_and_writes_the_report(demo):
     rows = list(csv.DictReader((report / "table.csv").open()))
     assert {(r["features"], r["model"]) for r in rows} == {(s, m) for s in DEMO_SETS for m in DEMO_MODELS}
     for row in rows:
-        # five surfaces: chance is 0.2; the brief budget gives the CNN about 0.8 and the GRU about 0.5-0.6
-        assert float(row["accuracy_mean"]) > 0.35, row
+        # five surfaces: chance is 0.2; the brief budget gives the CNN 0.77 and 0.93, the GRU 0.64 and 0.73
+        assert float(row["accuracy_mean"]) > 0.5, row
         assert f"{float(row['accuracy_mean']):.3f}" in result.stdout
     meta = json.loads((report / "table.json").read_text())
     assert meta["budget"]["name"] == DEMO_BUDGET.name and meta["protocols"] == ["paper"]

@@ -2,6 +2,8 @@
 
 import csv
 import json
+import shutil
+from dataclasses import replace
 
 import pytest
 from typer.testing import CliRunner
@@ -27,9 +29,8 @@ def workdir(tmp_path_factory):
     return root / "work"
 
 
-@pytest.fixture(scope="module")
-def finished(workdir):
-    config = ReproduceConfig(
+def finished_config() -> ReproduceConfig:
+    return ReproduceConfig(
         dataset="borealtc",
         budget=TINY,
         protocols=("paper", "runs"),
@@ -39,8 +40,12 @@ def finished(workdir):
         chunk_seconds=4.0,
         threads=1,
     )
+
+
+@pytest.fixture(scope="module")
+def finished(workdir):
     steps = []
-    reproduction = reproduce(config, workdir, on_step=lambda label, record: steps.append(label))
+    reproduction = reproduce(finished_config(), workdir, on_step=lambda label, record: steps.append(label))
     return reproduction, steps
 
 
@@ -192,6 +197,45 @@ def test_bad_names_are_clear_errors(workdir):
         ReproduceConfig("borealtc", TINY, protocols=("kfold",))
     with pytest.raises(ConfigError, match="seeds must be >= 1"):
         ReproduceConfig("borealtc", TINY, seeds=0)
+    with pytest.raises(ConfigError, match="workers must be >= 1"):
+        ReproduceConfig("borealtc", TINY, workers=0)
+
+
+@pytest.fixture(scope="module")
+def parallel(workdir, tmp_path_factory):
+    """The paper protocol of `finished` (seed 0 only) computed again by two worker processes."""
+    copy = tmp_path_factory.mktemp("parallel") / "work"
+    shutil.copytree(workdir / "prepared", copy / "prepared")
+    config = replace(finished_config(), protocols=("paper",), seeds=1, workers=2)
+    steps = []
+    return reproduce(config, copy, on_step=lambda label, record: steps.append(label)), steps
+
+
+def test_workers_compute_each_step_once_with_the_same_numbers(finished, parallel):
+    reproduction, steps = parallel
+    sequential, sequential_steps = finished
+    assert sorted(steps) == sorted(s for s in sequential_steps if s.startswith("paper "))
+    assert reproduction.pending() == 0
+    # one model per process, one thread each: the same studies and bit-identical trainings
+    expected = {(r["model"], r["features"]): r for r in sequential.cell_records() if r["protocol"] == "paper"}
+    for record in reproduction.cell_records():
+        reference = expected[(record["model"], record["features"])]
+        assert record["params"] == reference["params"] and record["lr"] == reference["lr"]
+        assert record["runs"][0]["test_accuracy"] == reference["runs"][0]["test_accuracy"]
+
+
+def test_a_failing_worker_leaves_the_other_models_finished(parallel, tmp_path):
+    reproduction, _ = parallel
+    copy = tmp_path / "work"
+    shutil.copytree(reproduction.folder.parents[2], copy)  # studies and runs are found again: only cells rerun
+    again = Reproduction(reproduction.config, copy)
+    for record in again.folder.glob("paper/cells/*.json"):
+        record.unlink()
+    again.stage1_path("paper", "rnn", "imu").write_text("{}")  # a stage-1 record without its window length
+    with pytest.raises(KeyError, match="seq_len"):
+        again.run()
+    done = {(r["model"], r["features"]) for r in again.cell_records()}
+    assert done == {("cnn", "set_1"), ("cnn", "set_4"), ("rnn", "set_1")}
 
 
 def test_run_directories_follow_the_training_config(finished, workdir):

@@ -5,14 +5,18 @@ feature set of each view; stage 2 tunes the model's hyper-parameters and learnin
 set with that length fixed; the final model is then trained with `seeds` seeds and evaluated once
 on the test windows. Classical baselines skip both stages. Every finished step leaves a JSON
 record under `<workdir>/reproduce/<dataset>/<budget key>/<protocol>/`; a record that exists is not
-computed again, so a killed reproduction continues where it stopped.
+computed again, so a killed reproduction continues where it stopped. The models' steps do not depend
+on each other: `workers` processes compute different models at once.
 """
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from concurrent.futures import ProcessPoolExecutor, wait
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -49,10 +53,13 @@ class ReproduceConfig:
     split_seed: int = 69
     threads: int | None = None
     jobs: int = 1  # tuning worker processes per study
+    workers: int = 1  # processes computing different models at once
 
     def __post_init__(self) -> None:
         if self.seeds < 1:
             raise ConfigError(f"seeds must be >= 1, got {self.seeds}")
+        if self.workers < 1:
+            raise ConfigError(f"workers must be >= 1, got {self.workers}")
         unknown = [p for p in self.protocols if p not in PROTOCOLS]
         if unknown or not self.protocols:
             raise ConfigError(f"unknown protocol(s) {unknown}; expected some of {', '.join(PROTOCOLS)}")
@@ -134,13 +141,14 @@ class Reproduction:
         path.parent.mkdir(parents=True, exist_ok=True)
         return f"sqlite:///{path.resolve()}"
 
-    def steps(self) -> Iterator[tuple[str, Path, Callable[[], dict[str, Any]]]]:
-        """Every step in order as (label, record path, compute function)."""
+    def steps(self) -> Iterator[tuple[str, str, Path, Callable[[], dict[str, Any]]]]:
+        """Every step in order as (label, model, record path, compute function)."""
         for protocol in self.config.protocols:
             for view, features in self.plan.representative.items():
                 for model in filter(is_deep, self.plan.models):
                     yield (
                         f"{protocol} {model} window length on {features}",
+                        model,
                         self.stage1_path(protocol, model, view),
                         lambda p=protocol, m=model, v=view, f=features: self.tune_seq_len(p, m, v, f),
                     )
@@ -148,13 +156,18 @@ class Reproduction:
                 for model in self.plan.models:
                     yield (
                         f"{protocol} {features} {model}",
+                        model,
                         self.cell_path(protocol, model, features),
                         lambda p=protocol, m=model, f=features: self.run_cell(p, m, f),
                     )
 
     def run(self) -> list[dict[str, Any]]:
         """Compute every missing step (complete ones are read back) and return the cell records."""
-        for label, path, compute in self.steps():
+        models = list(dict.fromkeys(model for _, model, path, _ in self.steps() if not path.is_file()))
+        if self.config.workers > 1 and len(models) > 1:
+            self.run_in_workers(models)
+            return self.cell_records()
+        for label, _, path, compute in self.steps():
             if path.is_file():
                 continue
             started = time.perf_counter()
@@ -165,8 +178,39 @@ class Reproduction:
             self.on_step(label, record)
         return self.cell_records()
 
+    def run_in_workers(self, models: list[str]) -> None:
+        """Compute each model's missing steps in its own process, `workers` at a time; report steps as they land.
+
+        Each process gets `threads` CPU threads, by default the machine's CPUs shared out among the workers.
+        A model that fails does not stop the others: the first error is raised once every model is done.
+        """
+        threads = self.config.threads or max(1, (os.cpu_count() or 1) // self.config.workers)
+        unreported = [(label, path) for label, _, path, _ in self.steps() if not path.is_file()]
+
+        def report_landed() -> None:
+            for label, path in list(unreported):
+                if path.is_file():
+                    unreported.remove((label, path))
+                    self.on_step(label, read_json(path))
+
+        for protocol in self.config.protocols:  # the workers would race to create the tables of a new storage
+            optuna.storages.RDBStorage(self.storage(protocol))
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(min(self.config.workers, len(models)), mp_context=context) as pool:
+            futures = [
+                pool.submit(run_models, replace(self.config, models=(m,), workers=1, threads=threads), self.workdir)
+                for m in models
+            ]
+            running = futures
+            while running:
+                _, running = wait(running, timeout=1.0)
+                report_landed()
+        errors = [f.exception() for f in futures if f.exception() is not None]
+        if errors:
+            raise errors[0]
+
     def pending(self) -> int:
-        return sum(not path.is_file() for _, path, _ in self.steps())
+        return sum(not path.is_file() for _, _, path, _ in self.steps())
 
     def cell_records(self) -> list[dict[str, Any]]:
         """The records of the finished cells of every protocol (in table order)."""
@@ -294,6 +338,11 @@ class Reproduction:
             "runs": runs,
             "seconds": seconds,
         }
+
+
+def run_models(config: ReproduceConfig, workdir: str | Path | None) -> None:
+    """Compute a reproduction's missing steps in this process (the target of `run_in_workers`)."""
+    Reproduction(config, workdir).run()
 
 
 def reproduce(
