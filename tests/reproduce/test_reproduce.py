@@ -216,7 +216,7 @@ def test_workers_compute_each_step_once_with_the_same_numbers(finished, parallel
     sequential, sequential_steps = finished
     assert sorted(steps) == sorted(s for s in sequential_steps if s.startswith("paper "))
     assert reproduction.pending() == 0
-    # one model per process, one thread each: the same studies and bit-identical trainings
+    # one chain per process, one thread each: the same studies and bit-identical trainings
     expected = {(r["model"], r["features"]): r for r in sequential.cell_records() if r["protocol"] == "paper"}
     for record in reproduction.cell_records():
         reference = expected[(record["model"], record["features"])]
@@ -224,7 +224,7 @@ def test_workers_compute_each_step_once_with_the_same_numbers(finished, parallel
         assert record["runs"][0]["test_accuracy"] == reference["runs"][0]["test_accuracy"]
 
 
-def test_a_failing_worker_leaves_the_other_models_finished(parallel, tmp_path):
+def test_a_failing_chain_leaves_the_other_chains_finished(parallel, tmp_path):
     reproduction, _ = parallel
     copy = tmp_path / "work"
     shutil.copytree(reproduction.folder.parents[2], copy)  # studies and runs are found again: only cells rerun

@@ -5,8 +5,8 @@ feature set of each view; stage 2 tunes the model's hyper-parameters and learnin
 set with that length fixed; the final model is then trained with `seeds` seeds and evaluated once
 on the test windows. Classical baselines skip both stages. Every finished step leaves a JSON
 record under `<workdir>/reproduce/<dataset>/<budget key>/<protocol>/`; a record that exists is not
-computed again, so a killed reproduction continues where it stopped. The models' steps do not depend
-on each other: `workers` processes compute different models at once.
+computed again, so a killed reproduction continues where it stopped. The steps form independent
+chains, one per protocol, model and view: `workers` processes compute different chains at once.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, wait
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import optuna
 
@@ -53,7 +53,7 @@ class ReproduceConfig:
     split_seed: int = 69
     threads: int | None = None
     jobs: int = 1  # tuning worker processes per study
-    workers: int = 1  # processes computing different models at once
+    workers: int = 1  # processes computing different chains (protocol, model, view) at once
 
     def __post_init__(self) -> None:
         if self.seeds < 1:
@@ -66,6 +66,15 @@ class ReproduceConfig:
 
     def split(self, protocol: str) -> SplitConfig:
         return SplitConfig(protocol=protocol, chunk_seconds=self.chunk_seconds, seed=self.split_seed)
+
+
+class Chain(NamedTuple):
+    """Steps that depend on each other: a model's stage 1 on a view, then its cells of that view's sets.
+    Different chains share nothing, so `workers` processes compute them at once."""
+
+    protocol: str
+    model: str
+    view: str
 
 
 @dataclass
@@ -141,14 +150,14 @@ class Reproduction:
         path.parent.mkdir(parents=True, exist_ok=True)
         return f"sqlite:///{path.resolve()}"
 
-    def steps(self) -> Iterator[tuple[str, str, Path, Callable[[], dict[str, Any]]]]:
-        """Every step in order as (label, model, record path, compute function)."""
+    def steps(self) -> Iterator[tuple[str, Chain, Path, Callable[[], dict[str, Any]]]]:
+        """Every step in order as (label, chain, record path, compute function)."""
         for protocol in self.config.protocols:
             for view, features in self.plan.representative.items():
                 for model in filter(is_deep, self.plan.models):
                     yield (
                         f"{protocol} {model} window length on {features}",
-                        model,
+                        Chain(protocol, model, view),
                         self.stage1_path(protocol, model, view),
                         lambda p=protocol, m=model, v=view, f=features: self.tune_seq_len(p, m, v, f),
                     )
@@ -156,16 +165,16 @@ class Reproduction:
                 for model in self.plan.models:
                     yield (
                         f"{protocol} {features} {model}",
-                        model,
+                        Chain(protocol, model, self.plan.views[features]),
                         self.cell_path(protocol, model, features),
                         lambda p=protocol, m=model, f=features: self.run_cell(p, m, f),
                     )
 
     def run(self) -> list[dict[str, Any]]:
         """Compute every missing step (complete ones are read back) and return the cell records."""
-        models = list(dict.fromkeys(model for _, model, path, _ in self.steps() if not path.is_file()))
-        if self.config.workers > 1 and len(models) > 1:
-            self.run_in_workers(models)
+        chains = list(dict.fromkeys(chain for _, chain, path, _ in self.steps() if not path.is_file()))
+        if self.config.workers > 1 and len(chains) > 1:
+            self.run_in_workers(chains)
             return self.cell_records()
         for label, _, path, compute in self.steps():
             if path.is_file():
@@ -178,11 +187,11 @@ class Reproduction:
             self.on_step(label, record)
         return self.cell_records()
 
-    def run_in_workers(self, models: list[str]) -> None:
-        """Compute each model's missing steps in its own process, `workers` at a time; report steps as they land.
+    def run_in_workers(self, chains: list[Chain]) -> None:
+        """Compute the chains in `workers` processes at once, each chain in one; report steps as they land.
 
         Each process gets `threads` CPU threads, by default the machine's CPUs shared out among the workers.
-        A model that fails does not stop the others: the first error is raised once every model is done.
+        A chain that fails does not stop the others: the first error is raised once every chain is done.
         """
         threads = self.config.threads or max(1, (os.cpu_count() or 1) // self.config.workers)
         unreported = [(label, path) for label, _, path, _ in self.steps() if not path.is_file()]
@@ -196,11 +205,8 @@ class Reproduction:
         for protocol in self.config.protocols:  # the workers would race to create the tables of a new storage
             optuna.storages.RDBStorage(self.storage(protocol))
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(min(self.config.workers, len(models)), mp_context=context) as pool:
-            futures = [
-                pool.submit(run_models, replace(self.config, models=(m,), workers=1, threads=threads), self.workdir)
-                for m in models
-            ]
+        with ProcessPoolExecutor(min(self.config.workers, len(chains)), mp_context=context) as pool:
+            futures = [pool.submit(run_chain, self.chain_config(chain, threads), self.workdir) for chain in chains]
             running = futures
             while running:
                 _, running = wait(running, timeout=1.0)
@@ -208,6 +214,18 @@ class Reproduction:
         errors = [f.exception() for f in futures if f.exception() is not None]
         if errors:
             raise errors[0]
+
+    def chain_config(self, chain: Chain, threads: int) -> ReproduceConfig:
+        """The reproduction of one chain alone, in one process with `threads` threads."""
+        sets = tuple(s for s in self.plan.sets if self.plan.views[s] == chain.view)
+        return replace(
+            self.config,
+            protocols=(chain.protocol,),
+            models=(chain.model,),
+            feature_sets=sets,
+            threads=threads,
+            workers=1,
+        )
 
     def pending(self) -> int:
         return sum(not path.is_file() for _, _, path, _ in self.steps())
@@ -340,7 +358,7 @@ class Reproduction:
         }
 
 
-def run_models(config: ReproduceConfig, workdir: str | Path | None) -> None:
+def run_chain(config: ReproduceConfig, workdir: str | Path | None) -> None:
     """Compute a reproduction's missing steps in this process (the target of `run_in_workers`)."""
     Reproduction(config, workdir).run()
 
