@@ -224,6 +224,19 @@ def test_workers_compute_each_step_once_with_the_same_numbers(finished, parallel
         assert record["runs"][0]["test_accuracy"] == reference["runs"][0]["test_accuracy"]
 
 
+def test_workers_start_deep_models_on_the_fastest_view_first(workdir):
+    reproduction = Reproduction(replace(finished_config(), models=("gbm", "cnn", "rnn")), workdir)
+    chains = sorted(dict.fromkeys(chain for _, chain, _, _ in reproduction.steps()), key=reproduction.chain_priority)
+    assert [tuple(chain) for chain in chains] == [
+        *[(protocol, model, "imu") for protocol in ("paper", "runs") for model in ("cnn", "rnn")],
+        *[(protocol, model, "pro") for protocol in ("paper", "runs") for model in ("cnn", "rnn")],
+        ("paper", "gbm", "imu"),
+        ("runs", "gbm", "imu"),
+        ("paper", "gbm", "pro"),
+        ("runs", "gbm", "pro"),
+    ]
+
+
 def test_a_failing_chain_leaves_the_other_chains_finished(parallel, tmp_path):
     reproduction, _ = parallel
     copy = tmp_path / "work"

@@ -174,7 +174,7 @@ class Reproduction:
         """Compute every missing step (complete ones are read back) and return the cell records."""
         chains = list(dict.fromkeys(chain for _, chain, path, _ in self.steps() if not path.is_file()))
         if self.config.workers > 1 and len(chains) > 1:
-            self.run_in_workers(chains)
+            self.run_in_workers(sorted(chains, key=self.chain_priority))
             return self.cell_records()
         for label, _, path, compute in self.steps():
             if path.is_file():
@@ -214,6 +214,10 @@ class Reproduction:
         errors = [f.exception() for f in futures if f.exception() is not None]
         if errors:
             raise errors[0]
+
+    def chain_priority(self, chain: Chain) -> tuple[bool, float]:
+        """Workers start the costly chains first: deep models on the views of the highest rate (longest windows)."""
+        return not is_deep(chain.model), -self.prepared.view(chain.view).rate
 
     def chain_config(self, chain: Chain, threads: int) -> ReproduceConfig:
         """The reproduction of one chain alone, in one process with `threads` threads."""
