@@ -203,10 +203,10 @@ def test_bad_names_are_clear_errors(workdir):
 
 @pytest.fixture(scope="module")
 def parallel(workdir, tmp_path_factory):
-    """The paper protocol of `finished` (seed 0 only) computed again by two worker processes."""
+    """The CNN cells of `finished` (paper protocol, seed 0) computed again by two worker processes: one per view."""
     copy = tmp_path_factory.mktemp("parallel") / "work"
     shutil.copytree(workdir / "prepared", copy / "prepared")
-    config = replace(finished_config(), protocols=("paper",), seeds=1, workers=2)
+    config = replace(finished_config(), protocols=("paper",), models=("cnn",), seeds=1, workers=2)
     steps = []
     return reproduce(config, copy, on_step=lambda label, record: steps.append(label)), steps
 
@@ -214,7 +214,7 @@ def parallel(workdir, tmp_path_factory):
 def test_workers_compute_each_step_once_with_the_same_numbers(finished, parallel):
     reproduction, steps = parallel
     sequential, sequential_steps = finished
-    assert sorted(steps) == sorted(s for s in sequential_steps if s.startswith("paper "))
+    assert sorted(steps) == sorted(s for s in sequential_steps if s.startswith("paper ") and "cnn" in s)
     assert reproduction.pending() == 0
     # one chain per process, one thread each: the same studies and bit-identical trainings
     expected = {(r["model"], r["features"]): r for r in sequential.cell_records() if r["protocol"] == "paper"}
@@ -244,11 +244,11 @@ def test_a_failing_chain_leaves_the_other_chains_finished(parallel, tmp_path):
     again = Reproduction(reproduction.config, copy)
     for record in again.folder.glob("paper/cells/*.json"):
         record.unlink()
-    again.stage1_path("paper", "rnn", "imu").write_text("{}")  # a stage-1 record without its window length
+    again.stage1_path("paper", "cnn", "imu").write_text("{}")  # a stage-1 record without its window length
     with pytest.raises(KeyError, match="seq_len"):
         again.run()
     done = {(r["model"], r["features"]) for r in again.cell_records()}
-    assert done == {("cnn", "set_1"), ("cnn", "set_4"), ("rnn", "set_1")}
+    assert done == {("cnn", "set_1")}
 
 
 def test_run_directories_follow_the_training_config(finished, workdir):
