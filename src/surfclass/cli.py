@@ -379,7 +379,7 @@ def reproduce_command(
     split_seed: SplitSeedOption = 69,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads (per worker).")] = None,
     jobs: Annotated[int, typer.Option(help="Tuning worker processes per study.")] = 1,
-    workers: Annotated[int, typer.Option(help="Processes computing different models at once.")] = 1,
+    workers: Annotated[int, typer.Option(help="Processes computing chains (protocol, model, view) at once.")] = 1,
     report_only: Annotated[bool, typer.Option(help="Only write the tables from the finished cells.")] = False,
     workdir: WorkdirOption = None,
 ) -> None:
@@ -418,7 +418,7 @@ def demo_command(
     workdir: WorkdirOption = None,
     results: Annotated[Path | None, typer.Option(help="Report folder (default: <workdir>/demo-results).")] = None,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads per worker (default: CPUs/workers).")] = None,
-    workers: Annotated[int, typer.Option(help="Processes training the two models at once.")] = 2,
+    workers: Annotated[int, typer.Option(help="Processes computing chains (model, view) at once.")] = 2,
 ) -> None:
     """Simulate a robot on five surfaces, then tune, train and evaluate a CNN and a GRU on it (under two minutes)."""
     from surfclass.reproduce import write_report

@@ -22,7 +22,7 @@ DEMO_MODELS = ("cnn", "rnn")
 
 def demo_config(models: tuple[str, ...] = DEMO_MODELS, threads: int | None = None, workers: int = 2) -> ReproduceConfig:
     """The demo's reproduction: CNN and GRU on an energy-only and an energy + IMU set, paper protocol, one seed;
-    the models train in `workers` processes at once."""
+    `workers` processes compute its four chains (model × view)."""
     return ReproduceConfig(
         dataset="demo",
         budget=DEMO_BUDGET,
