@@ -10,10 +10,11 @@ from typer.testing import CliRunner
 
 from surfclass.cli import app
 from surfclass.datasets.store import prepare
-from surfclass.errors import ConfigError
+from surfclass.errors import ConfigError, DataError
 from surfclass.reproduce import BUDGETS, Budget, ReproduceConfig, Reproduction, get_budget, reproduce, write_report
 from surfclass.reproduce.reference import reference_for
 from surfclass.reproduce.report import accuracy_text, goals, step_seconds, summarise_cell
+from surfclass.reproduce.runner import read_record
 from surfclass.training.config import TrainConfig
 from surfclass.training.trainer import run_directory
 from tests.datasets.borealtc_fixtures import write_borealtc_fixture
@@ -237,6 +238,17 @@ def test_workers_start_deep_models_on_the_fastest_view_first(workdir):
     ]
 
 
+def test_a_broken_step_record_is_named(tmp_path):
+    record = tmp_path / "cnn-set_1.json"
+    record.write_text('{"runs": [')  # cut short
+    with pytest.raises(DataError, match=r"cnn-set_1.json: not a JSON step record \(.*\); delete it"):
+        read_record(record, "runs")
+    record.write_text('{"model": "cnn"}')
+    with pytest.raises(DataError, match=r"cnn-set_1\.json: the step record lacks runs, seeds; delete it"):
+        read_record(record, "runs", "seeds")
+    assert read_record(record, "model") == {"model": "cnn"}
+
+
 def test_a_failing_chain_leaves_the_other_chains_finished(parallel, tmp_path):
     reproduction, _ = parallel
     copy = tmp_path / "work"
@@ -245,7 +257,7 @@ def test_a_failing_chain_leaves_the_other_chains_finished(parallel, tmp_path):
     for record in again.folder.glob("paper/cells/*.json"):
         record.unlink()
     again.stage1_path("paper", "cnn", "imu").write_text("{}")  # a stage-1 record without its window length
-    with pytest.raises(KeyError, match="seq_len"):
+    with pytest.raises(DataError, match=r"paper/seq_len/cnn-imu.json: the step record lacks seq_len; delete it"):
         again.run()
     done = {(r["model"], r["features"]) for r in again.cell_records()}
     assert done == {("cnn", "set_1")}

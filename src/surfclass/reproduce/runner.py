@@ -24,7 +24,7 @@ import optuna
 
 from surfclass.baselines import BASELINES, baseline_module, is_baseline
 from surfclass.datasets.store import PreparedDataset
-from surfclass.errors import ConfigError
+from surfclass.errors import ConfigError, DataError
 from surfclass.io import read_json, write_json_atomic
 from surfclass.models import list_models
 from surfclass.paths import resolve_workdir
@@ -66,6 +66,18 @@ class ReproduceConfig:
 
     def split(self, protocol: str) -> SplitConfig:
         return SplitConfig(protocol=protocol, chunk_seconds=self.chunk_seconds, seed=self.split_seed)
+
+
+def read_record(path: Path, *keys: str) -> dict[str, Any]:
+    """A step record holding `keys`; a broken one is a DataError that names it (deleting it recomputes the step)."""
+    try:
+        record = read_json(path)
+    except ValueError as error:
+        raise DataError(f"not a JSON step record ({error}); delete it to compute the step again", file=path) from None
+    missing = [key for key in keys if not isinstance(record, dict) or key not in record]
+    if missing:
+        raise DataError(f"the step record lacks {', '.join(missing)}; delete it to compute the step again", file=path)
+    return record
 
 
 class Chain(NamedTuple):
@@ -200,7 +212,7 @@ class Reproduction:
             for label, path in list(unreported):
                 if path.is_file():
                     unreported.remove((label, path))
-                    self.on_step(label, read_json(path))
+                    self.on_step(label, read_record(path))
 
         for protocol in self.config.protocols:  # the workers would race to create the tables of a new storage
             optuna.storages.RDBStorage(self.storage(protocol))
@@ -242,12 +254,12 @@ class Reproduction:
                 for model in self.plan.models:
                     path = self.cell_path(protocol, model, features)
                     if path.is_file():
-                        records.append(read_json(path))
+                        records.append(read_record(path, "runs"))
         return records
 
     def stage1_records(self) -> list[dict[str, Any]]:
         paths = sorted(self.folder.glob("*/seq_len/*.json"))
-        return [read_json(p) for p in paths]
+        return [read_record(p, "seq_len") for p in paths]
 
     # -- steps ----------------------------------------------------------------------------------
     def tune_config(self, protocol: str, model: str, features: str, stage: str, seq_len: int | None) -> TuneConfig:
@@ -304,7 +316,7 @@ class Reproduction:
         tuning: dict[str, Any] | None = None
         seq_len, params, lr = None, {}, TrainConfig.lr
         if is_deep(model):
-            seq_len = read_json(self.stage1_path(protocol, model, view))["seq_len"]
+            seq_len = read_record(self.stage1_path(protocol, model, view), "seq_len")["seq_len"]
             tuning = self.run_study(self.tune_config(protocol, model, features, "params", seq_len), protocol)
             params = dict(tuning["best_params"])
             lr = params.pop("lr")
