@@ -1,6 +1,8 @@
 """The command line: listing, prepare/info/split on data, benchmarks, and one-line errors."""
 
 import json
+import subprocess
+import sys
 
 from typer.testing import CliRunner
 
@@ -70,3 +72,10 @@ def test_errors_are_one_line_without_traceback(tmp_path):
     result = run("prepare", "borealtc", "--source", str(source), "--workdir", str(tmp_path / "w"))
     assert result.exit_code == 2
     assert "ICE/pro_00.csv, run 'ICE/00', column 'curR': missing column" in result.stderr
+
+
+def test_the_command_line_starts_without_torch_or_scipy():
+    """The CLI module imports none of the heavy libraries; commands import them when they need them."""
+    code = "import sys, surfclass.cli; print(sorted(m for m in ('torch', 'scipy') if m in sys.modules))"
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert loaded.strip() == "[]"

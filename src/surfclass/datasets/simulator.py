@@ -35,7 +35,6 @@ import pandas as pd
 import pyarrow as pa
 from numpy.typing import NDArray
 from pyarrow import csv as pa_csv
-from scipy.signal import lfilter
 
 from surfclass.errors import ConfigError
 from surfclass.io import replacing
@@ -173,6 +172,8 @@ def drive_plan(rng: np.random.Generator, seconds: float) -> list[Segment]:
 def lowpass(values: NDArray, time_constant: float, rate: float = IMU_RATE) -> NDArray:
     """First-order lag y' = (x − y) / T along the first axis, discretised at `rate`, starting from zero."""
     alpha = 1.0 / (1.0 + time_constant * rate)
+    from scipy.signal import lfilter  # local: keeps `import surfclass` light
+
     return lfilter([alpha], [1.0, alpha - 1.0], values, axis=0)
 
 

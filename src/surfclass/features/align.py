@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import CubicSpline
 
 ALIGN_METHODS = ("hold", "spline", "linear")
 
@@ -29,6 +28,8 @@ def cubic_spline(source_time: NDArray, values: NDArray, target_time: NDArray) ->
     """Cubic-spline interpolation per column (non-causal); clamped to the source time range."""
     if len(source_time) < 4:
         return linear(source_time, values, target_time)
+    from scipy.interpolate import CubicSpline  # local: keeps `import surfclass` light
+
     spline = CubicSpline(source_time, np.asarray(values, dtype=np.float64), axis=0)
     return spline(np.clip(target_time, source_time[0], source_time[-1]))
 

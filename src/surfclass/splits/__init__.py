@@ -21,7 +21,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from sklearn.model_selection import train_test_split
 
 from surfclass.datasets.store import PreparedDataset, View
 from surfclass.errors import ConfigError, DataError
@@ -172,6 +171,8 @@ def stratified_pick(
                 f"class {classes[code]!r} has only {count} {what} in view {view!r}; a stratified split needs "
                 f"at least 2 per class (use shorter chunks, or another protocol)"
             )
+    from sklearn.model_selection import train_test_split  # local: keeps `import surfclass` light
+
     try:
         rest, picked = train_test_split(items, test_size=fraction, stratify=labels, random_state=seed)
     except ValueError as exc:
