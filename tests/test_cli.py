@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import pytest
 from typer.testing import CliRunner
 
 from surfclass.cli import app
@@ -74,8 +75,12 @@ def test_errors_are_one_line_without_traceback(tmp_path):
     assert "ICE/pro_00.csv, run 'ICE/00', column 'curR': missing column" in result.stderr
 
 
-def test_the_command_line_starts_without_torch_or_scipy():
-    """The CLI module imports none of the heavy libraries; commands import them when they need them."""
-    code = "import sys, surfclass.cli; print(sorted(m for m in ('torch', 'scipy') if m in sys.modules))"
+@pytest.mark.parametrize(
+    ("module", "heavy"), [("surfclass.cli", ("torch", "scipy")), ("surfclass.inference", ("sklearn", "scipy"))]
+)
+def test_start_up_loads_no_heavy_library_it_does_not_use(module, heavy):
+    """The CLI imports torch and scipy only in the commands that need them; loading a bundle needs neither
+    scikit-learn nor scipy."""
+    code = f"import sys, {module}; print(sorted(m for m in {heavy!r} if m in sys.modules))"
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert loaded.strip() == "[]"

@@ -22,7 +22,6 @@ from surfclass.errors import ConfigError
 from surfclass.inference.predictor import BasePredictor
 from surfclass.io import read_json, save_tensors_atomic, write_json_atomic
 from surfclass.models import create_model
-from surfclass.splits.scaling import scaler_from_dict
 
 BUNDLE_FILE = "bundle.json"
 WEIGHTS_FILE = "model.safetensors"
@@ -50,14 +49,17 @@ class Predictor(BasePredictor):
     def __init__(self, model: torch.nn.Module, meta: dict[str, Any], path: Path | None = None) -> None:
         super().__init__(meta, path)
         self.model = model.eval()
-        self.scaler = scaler_from_dict(meta["scaler"])
-        self._mean = self.scaler.mean_.astype(np.float32)
-        self._scale = self.scaler.scale_.astype(np.float32)
+        # the training scaler's statistics per feature column (as float32, the model's input type)
+        self.mean = np.asarray(meta["scaler"]["mean"], dtype=np.float32)
+        self.scale = np.asarray(meta["scaler"]["scale"], dtype=np.float32)
+
+    def scale_windows(self, windows: np.ndarray) -> np.ndarray:
+        """Unscaled feature windows (batch, seq_len, features) → the model's standardised input."""
+        return (windows - self.mean) / self.scale
 
     @torch.inference_mode()
     def _probabilities(self, windows: np.ndarray) -> np.ndarray:
-        scaled = (windows - self._mean) / self._scale
-        return torch.softmax(self.model(torch.from_numpy(scaled)), dim=-1).numpy()
+        return torch.softmax(self.model(torch.from_numpy(self.scale_windows(windows))), dim=-1).numpy()
 
 
 def bundle_dir(path: str | Path) -> Path:

@@ -52,8 +52,8 @@ class ExportedModel(nn.Module):
     def __init__(self, predictor: Predictor) -> None:
         super().__init__()
         self.model = predictor.model.eval()
-        self.register_buffer("mean", torch.from_numpy(predictor.scaler.mean_.astype(np.float32)))
-        self.register_buffer("scale", torch.from_numpy(predictor.scaler.scale_.astype(np.float32)))
+        self.register_buffer("mean", torch.from_numpy(predictor.mean))
+        self.register_buffer("scale", torch.from_numpy(predictor.scale))
 
     def forward(self, windows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(batch, seq_len, features) → logits and probabilities (batch, classes)."""
@@ -171,8 +171,7 @@ def check_export(predictor: Predictor, exported: OnnxPredictor, windows: NDArray
     """
     windows = synthetic_windows(predictor, 256) if windows is None else np.asarray(windows, dtype=np.float32)
     with torch.inference_mode():
-        scaled = (windows - predictor.scaler.mean_.astype(np.float32)) / predictor.scaler.scale_.astype(np.float32)
-        logits = predictor.model(torch.from_numpy(scaled)).numpy()
+        logits = predictor.model(torch.from_numpy(predictor.scale_windows(windows))).numpy()
     probabilities = predictor.predict_windows_proba(windows)
     return {
         "windows": len(windows),
