@@ -233,6 +233,9 @@ def train_command(
     batch_size: int | None = None,
     lr: float | None = None,
     train_stride: Annotated[int, typer.Option(help="Use every n-th train/validation window.")] = 1,
+    resample_train: Annotated[
+        bool, typer.Option(help="Draw the strided training windows from a fresh random phase each epoch.")
+    ] = False,
     seed: Annotated[int, typer.Option(help="Seed of initialisation and shuffling.")] = 0,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
@@ -267,6 +270,7 @@ def train_command(
         extend_epochs=extend_epochs,
         seed=seed,
         train_stride=train_stride,
+        resample_train=resample_train,
         threads=threads,
         device=device,
         **training_keys,
@@ -299,6 +303,9 @@ def tune_command(
     epochs: Annotated[int, typer.Option(help="Epoch budget per trial (Hyperband max resource).")] = 20,
     batch_size: int = 256,
     train_stride: Annotated[int, typer.Option(help="Use every n-th proxy window.")] = 1,
+    resample_train: Annotated[
+        bool, typer.Option(help="Draw the strided proxy-train windows from a fresh random phase each epoch.")
+    ] = False,
     seed: int = 0,
     storage: Annotated[str | None, typer.Option(help="Optuna storage URL, or journal:FILE.")] = None,
     jobs: Annotated[int, typer.Option(help="Worker processes on the study.")] = 1,
@@ -320,6 +327,7 @@ def tune_command(
         epochs=epochs,
         batch_size=batch_size,
         train_stride=train_stride,
+        resample_train=resample_train,
         seed=seed,
         threads=threads,
     )

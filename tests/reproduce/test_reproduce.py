@@ -59,6 +59,21 @@ def test_budget_strides_are_in_seconds_of_data():
         get_budget("huge")
 
 
+def test_budget_keys_stay_and_a_resampling_budget_passes_it_on(workdir):
+    # the keys name the stored records: an option added later must not move them
+    keys = {name: budget.key for name, budget in BUDGETS.items()}
+    assert keys == {"paper": "paper-0a68c38c", "fast": "fast-8c2951b6", "smoke": "smoke-c968540f"}
+    resampling = replace(TINY, resample_train=True)
+    assert resampling.key != TINY.key
+    config = replace(finished_config(), budget=resampling, protocols=("paper",), seeds=1, models=("cnn",))
+    reproduction = reproduce(replace(config, feature_sets=("set_1",)), workdir)
+    (record,) = reproduction.cell_records()
+    assert record["tuning"]["study"].endswith(f"-params-resampled-{resampling.key}")
+    bundle = json.loads((workdir / record["runs"][0]["run"] / "bundle.json").read_text())
+    assert bundle["train_config"]["resample_train"] is True
+    assert bundle["metrics"]["training"]["train_windows"] > 0
+
+
 def test_every_step_runs_once_in_order(finished):
     reproduction, steps = finished
     # per protocol: stage 1 for 2 models x 2 views, then 2 sets x 2 models

@@ -104,6 +104,33 @@ def test_run_name_hashes_the_resolved_parameters(monkeypatch):
         TrainConfig(dataset="d", model="gbm", features="f", params={"depth": 3}).run_name()
 
 
+def test_resampled_training_draws_new_windows_each_epoch(fixture_workdir):
+    common = dict(
+        dataset="borealtc",
+        model="cnn",
+        features="set_1",
+        epochs=3,
+        extend_epochs=0,
+        split=SplitConfig(chunk_seconds=5.0),
+        train_stride=3,
+        seed=2,
+    )
+    assert TrainConfig(**common, resample_train=False).run_name() == TrainConfig(**common).run_name()
+    fixed = train(TrainConfig(**common), workdir=fixture_workdir, progress=False)
+    resampled = train(TrainConfig(**common, resample_train=True), workdir=fixture_workdir, progress=False)
+    again = train(TrainConfig(**common, resample_train=True), workdir=fixture_workdir, progress=False, force=True)
+    assert resampled.path != fixed.path
+    # the same number of windows per epoch, other windows: another training loss from the first epoch on
+    assert resampled.metrics["training"]["train_windows"] == fixed.metrics["training"]["train_windows"]
+    first_loss = [
+        float(r.path.joinpath("history.csv").read_text().splitlines()[1].split(",")[1]) for r in (fixed, resampled)
+    ]
+    assert first_loss[0] != first_loss[1]
+    # validation keeps its fixed windows; the draws are seeded: the same run gives the same numbers
+    assert resampled.metrics["val"]["windows"] == fixed.metrics["val"]["windows"]
+    assert again.metrics["test"] == resampled.metrics["test"]
+
+
 def test_bundle_round_trip_gives_identical_predictions(fixture_workdir):
     config = TrainConfig(
         dataset="borealtc",

@@ -1,4 +1,4 @@
-"""Windows: identical to a plain Python loop on real data and on edge cases."""
+"""Windows: identical to a plain Python loop on real data and on edge cases; resampled phases."""
 
 import numpy as np
 import pytest
@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from surfclass.bench.windows import naive_windows
 from surfclass.errors import ConfigError
 from surfclass.splits import SplitConfig, make_split
-from surfclass.windows import WindowSet, window_starts
+from surfclass.windows import ResampledWindows, WindowSet, window_starts
 
 
 def loop_windows(segments, seq_len, stride):
@@ -101,3 +101,63 @@ def test_window_starts_match_the_loop(lengths, seq_len, stride):
     bounds = np.cumsum([0, *lengths])
     segments = np.stack([bounds[:-1], bounds[1:]], axis=1)
     assert window_starts(segments, seq_len, stride).tolist() == loop_windows(segments, seq_len, stride)
+
+
+def phased_loop(segments, seq_len, stride, phases):
+    """Reference: the strided windows of each segment, starting `phase` rows after its start."""
+    return [
+        s
+        for (start, stop), phase in zip(segments, phases, strict=True)
+        for s in loop_windows([(start + phase, stop)], seq_len, stride)
+    ]
+
+
+def batch_starts(data, x):
+    """Start row of each window of a batch, found by its first row (data rows are unique)."""
+    return (x[:, 0, 0] / data.shape[1]).astype(int).tolist()
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(st.integers(0, 40), min_size=1, max_size=6),
+    st.integers(1, 10),
+    st.integers(2, 6),
+    st.integers(0, 1000),
+)
+def test_resampled_windows_match_the_phased_loop(lengths, seq_len, stride, seed):
+    bounds = np.cumsum([0, *lengths])
+    segments = np.stack([bounds[:-1], bounds[1:]], axis=1)
+    data = np.arange(bounds[-1] * 2, dtype=np.float32).reshape(-1, 2)
+    labels = np.arange(bounds[-1]) % 4
+    windows = ResampledWindows(data, labels, segments, seq_len, stride)
+    fixed = loop_windows(segments, seq_len, stride)
+    # without shuffling: phase 0, the fixed strided windows, in order
+    assert len(windows) == len(fixed)
+    assert [s for x, _ in windows.batches(3) for s in batch_starts(data, x)] == fixed
+    assert windows.labels.tolist() == [labels[s + seq_len - 1] for s in fixed]
+    # a shuffled pass: one seeded phase per segment, then a seeded order
+    rng = np.random.default_rng(seed)
+    phased = phased_loop(segments, seq_len, stride, rng.integers(0, stride, len(segments)))
+    expected = [phased[i] for i in rng.permutation(len(phased))]
+    batches = list(windows.batches(4, shuffle=True, seed=seed))
+    assert [s for x, _ in batches for s in batch_starts(data, x)] == expected
+    assert [int(v) for _, y in batches for v in y] == [labels[s + seq_len - 1] for s in expected]
+    assert len(fixed) - len(segments) <= len(expected) <= len(fixed)
+
+
+def test_resampled_passes_reach_every_window_of_real_data(borealtc):
+    view, spec = borealtc.feature_view("set_1")
+    data = view.array(spec.columns)
+    segments = make_split(borealtc, "pro", SplitConfig()).segments("train")
+    windows = ResampledWindows(data, view.labels, segments, seq_len=11, stride=4)
+    every = WindowSet(data, view.labels, segments, seq_len=11)
+    assert len(windows) == len(WindowSet(data, view.labels, segments, seq_len=11, stride=4))
+    seen, sizes = set(), []
+    for epoch in range(40):
+        picked = windows.sample(np.random.default_rng(epoch).integers(0, 4, windows.num_segments))
+        seen.update(picked.tolist())
+        sizes.append(len(picked))
+    assert seen == set(range(len(every)))  # 40 passes of a quarter of the windows reach all of them
+    assert max(sizes) <= len(windows) and min(sizes) >= len(windows) - windows.num_segments
+    with pytest.raises(ConfigError, match="batch_size must be >= 1"):
+        next(windows.batches(0))

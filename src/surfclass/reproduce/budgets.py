@@ -30,6 +30,8 @@ class Budget:
     improving_window: int
     stride_seconds: float
     batch_size: int = 256
+    #: draw the strided training windows from a fresh random phase at each epoch (tuning and training)
+    resample_train: bool = False
 
     def stride(self, rate: float) -> int:
         """Rows between consecutive training windows on a view sampled at `rate` Hz."""
@@ -40,8 +42,13 @@ class Budget:
 
     @property
     def key(self) -> str:
-        """Name plus a hash of the numbers: records of an edited budget are never mixed with the old ones."""
-        return f"{self.name}-{sha256_json(self.to_dict())[:8]}"
+        """Name plus a hash of the numbers: records of an edited budget are never mixed with the old ones.
+
+        `resample_train` enters the hash only when set, so budgets from before that option keep their keys."""
+        numbers = self.to_dict()
+        if not self.resample_train:
+            del numbers["resample_train"]
+        return f"{self.name}-{sha256_json(numbers)[:8]}"
 
 
 BUDGETS: dict[str, Budget] = {

@@ -234,6 +234,8 @@ def markdown(
     title = reproduction.prepared.definition.title
     table = f" — {meta['table']} of the paper" if meta["table"] else ""
     strides = ", ".join(f"{rows_} rows on `{view}`" for view, rows_ in meta["train_stride_rows"].items())
+    if budget.get("resample_train"):
+        strides += "; a fresh random phase per segment at each epoch"
     lines = [
         f"# {reproduction.config.dataset}{table}",
         "",

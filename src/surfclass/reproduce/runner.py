@@ -276,6 +276,7 @@ class Reproduction:
             epochs=budget.seq_len_epochs if stage == "seq_len" else budget.params_epochs,
             batch_size=budget.batch_size,
             train_stride=budget.stride(self.prepared.view(view).rate),
+            resample_train=budget.resample_train,
             threads=self.config.threads,
             tag=budget.key,
         )
@@ -332,6 +333,7 @@ class Reproduction:
                 lr=lr,
                 batch_size=budget.batch_size,
                 train_stride=budget.stride(rate),
+                resample_train=budget.resample_train and is_deep(model),
                 epochs=budget.epochs,
                 extend_epochs=budget.extend_epochs,
                 early_stopping=budget.early_stopping,

@@ -30,6 +30,8 @@ class TrainConfig:
     batch_size: int = 256
     #: use every n-th training and validation window (a cheaper epoch; test always uses every window)
     train_stride: int = 1
+    #: deep models: draw the strided training windows from a fresh random phase per segment at each epoch
+    resample_train: bool = False
     #: first round of epochs; when validation still improves at its end, `extend_epochs` more follow once
     epochs: int = 150
     extend_epochs: int = 150
@@ -77,8 +79,11 @@ class TrainConfig:
     def run_name(self) -> str:
         """Directory name: readable fields plus a hash of everything that changes the result.
 
-        The hash covers the resolved parameters and weight decay, so a changed default makes a new run."""
+        The hash covers the resolved parameters and weight decay, so a changed default makes a new run;
+        `resample_train` enters it only when set, so runs from before that option keep their names."""
         identity = {k: v for k, v in self.to_dict().items() if k not in ("threads", "device")}
+        if not self.resample_train:
+            del identity["resample_train"]
         identity.update(params=self.resolved_params(), weight_decay=self.resolved_weight_decay)
         protocol = self.split.protocol
         return f"{self.model}-{self.features}-{protocol}-s{self.seed}-{sha256_json(identity)[:8]}"

@@ -12,7 +12,7 @@ from surfclass.datasets.store import PreparedDataset, View
 from surfclass.errors import ConfigError
 from surfclass.splits import Split, SplitConfig, get_split
 from surfclass.splits.scaling import fit_scaler, scale
-from surfclass.windows import WindowSet
+from surfclass.windows import ResampledWindows, Windows, WindowSet
 
 
 @dataclass
@@ -26,9 +26,14 @@ class ScaledData:
     scaler: StandardScaler
     data: np.ndarray
 
-    def windows(self, role: str, seq_len: int, stride: int = 1) -> WindowSet:
-        """The windows of a role; a ConfigError when its chunks are all shorter than the window."""
-        windows = WindowSet(self.data, self.view.labels, self.split.segments(role), seq_len, stride)
+    def windows(self, role: str, seq_len: int, stride: int = 1, resample: bool = False) -> Windows:
+        """The windows of a role, every `stride`-th one (from a fresh random phase at each shuffled pass
+        with `resample`); a ConfigError when its chunks are all shorter than the window."""
+        segments = self.split.segments(role)
+        if resample and stride > 1:
+            windows = ResampledWindows(self.data, self.view.labels, segments, seq_len, stride)
+        else:
+            windows = WindowSet(self.data, self.view.labels, segments, seq_len, stride)
         if len(windows) == 0:
             raise ConfigError(
                 f"no {role} windows of {seq_len} rows in {self.prepared.name}/{self.view.name}: its chunks are "
@@ -57,7 +62,7 @@ class WindowData:
     split: Split
     scaler: StandardScaler
     seq_len: int
-    windows: dict[str, WindowSet]
+    windows: dict[str, Windows]
 
 
 def window_data(
@@ -67,11 +72,14 @@ def window_data(
     seq_len: int,
     roles: tuple[str, ...] = ("train", "val", "test"),
     strides: dict[str, int] | None = None,
+    resampled: tuple[str, ...] = (),
 ) -> WindowData:
     """Windows of `roles` over the feature set's view, standardised with the rows of the first role only.
 
-    `strides` keeps every n-th window of a role (default: every window).
+    `strides` keeps every n-th window of a role (default: every window); the roles in `resampled` draw
+    a fresh phase of that stride at each shuffled pass (see `ResampledWindows`).
     """
     scaled = scaled_data(prepared, feature_set, split_config, fit_role=roles[0])
-    windows = {role: scaled.windows(role, seq_len, (strides or {}).get(role, 1)) for role in roles}
+    strides = strides or {}
+    windows = {role: scaled.windows(role, seq_len, strides.get(role, 1), role in resampled) for role in roles}
     return WindowData(scaled.view, scaled.features, scaled.split, scaled.scaler, seq_len, windows)

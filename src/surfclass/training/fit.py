@@ -16,7 +16,7 @@ from torch import nn
 from surfclass.errors import ConfigError
 from surfclass.training.checkpoint import optimizer_from_state, optimizer_to_state, prefixed, unprefixed
 from surfclass.training.config import TrainConfig
-from surfclass.windows import WindowSet
+from surfclass.windows import Windows
 
 
 def pick_device(requested: str) -> torch.device:
@@ -34,7 +34,7 @@ def autocast(device: torch.device) -> torch.autocast:
 
 def run_epoch(
     model: nn.Module,
-    windows: WindowSet,
+    windows: Windows,
     batch_size: int,
     device: torch.device,
     optimizer: torch.optim.Optimizer | None = None,
@@ -48,7 +48,7 @@ def run_epoch(
     training = optimizer is not None
     model.train(training)
     loss_fn = nn.CrossEntropyLoss(reduction="sum")
-    total, predictions = 0.0, []
+    total, seen, predictions = 0.0, 0, []
     with torch.set_grad_enabled(training):
         for x, y in windows.batches(batch_size, shuffle=training, seed=seed):
             inputs = torch.from_numpy(x).to(device, non_blocking=True)
@@ -61,8 +61,9 @@ def run_epoch(
                 (loss / len(y)).backward()
                 optimizer.step()
             total += float(loss.detach())
+            seen += len(y)
             predictions.append(logits.argmax(dim=1).cpu().numpy())
-    return total / max(len(windows), 1), np.concatenate(predictions) if predictions else np.empty(0, np.int64)
+    return total / max(seen, 1), np.concatenate(predictions) if predictions else np.empty(0, np.int64)
 
 
 def extended_limit(config: TrainConfig, epoch: int, max_epochs: int, best_epoch: int) -> int:
@@ -106,7 +107,7 @@ class Fitter:
             self.optimizer, factor=config.plateau_factor, patience=config.plateau_patience, min_lr=config.min_lr
         )
 
-    def epoch(self, train: WindowSet, val: WindowSet, state: FitState) -> dict[str, Any]:
+    def epoch(self, train: Windows, val: Windows, state: FitState) -> dict[str, Any]:
         """Train one epoch, validate, step the schedule and update `state`; returns the epoch's record."""
         began = time.perf_counter()
         number = state.epoch + 1
@@ -171,8 +172,8 @@ class Fitter:
 
 def fit(
     fitter: Fitter,
-    train: WindowSet,
-    val: WindowSet,
+    train: Windows,
+    val: Windows,
     state: FitState,
     after_epoch: Callable[[dict[str, Any]], None] | None = None,
 ) -> FitState:

@@ -98,6 +98,7 @@ def train(
         config.split,
         seq_len,
         strides={"train": config.train_stride, "val": config.train_stride},
+        resampled=("train",) if config.resample_train else (),
     )
     params = config.resolved_params()
 

@@ -60,6 +60,8 @@ class TuneConfig:
     epochs: int = 20
     batch_size: int = 256
     train_stride: int = 1
+    #: draw the strided proxy-train windows from a fresh random phase at each epoch
+    resample_train: bool = False
     seed: int = 0
     threads: int | None = None
     device: str = "auto"
@@ -85,6 +87,7 @@ class TuneConfig:
     @property
     def study_name(self) -> str:
         name = f"{self.dataset}-{self.model}-{self.features}-{self.split.protocol}-{self.stage}"
+        name += "-resampled" if self.resample_train else ""
         return f"{name}-{self.tag}" if self.tag else name
 
 
@@ -182,7 +185,7 @@ def objective_factory(config: TuneConfig, workdir: str | Path | None, storage: s
             lr = trial.suggest_float("lr", *LR_RANGE, log=True)
         trial.set_user_attr("seq_len", seq_len)
         trial.set_user_attr("seq_seconds", seq_len / rate)
-        proxy_train = scaled.windows("proxy_train", seq_len, config.train_stride)
+        proxy_train = scaled.windows("proxy_train", seq_len, config.train_stride, config.resample_train)
         proxy_val = scaled.windows("proxy_val", seq_len, config.train_stride)
         torch.manual_seed(config.seed + trial.number)
         try:
