@@ -54,8 +54,8 @@ class Budget:
 BUDGETS: dict[str, Budget] = {
     # the paper's budget (§III-B): 80 trials x 20 epochs per study, 150 (+150) training epochs, every window
     "paper": Budget("paper", 80, 20, 80, 20, 150, 150, 20, 10, 0.0),
-    # a few short trials per study and 24 (+24) epochs on one window every 0.4 s: a whole table in hours on
-    # two CPU cores (the BorealTC deep table took 239 min of step time with three processes on two cores)
+    # a few short trials per study and 24 (+24) epochs on one window every 0.4 s: the BorealTC deep table
+    # (paper protocol) took 71 min of wall time with --workers 2 on two CPU cores, from an empty work directory
     "fast": Budget("fast", 4, 4, 6, 4, 24, 24, 6, 4, 0.4),
     # minutes for a whole table: checks that every step runs, not what the models can do
     "smoke": Budget("smoke", 2, 3, 2, 3, 3, 0, 3, 3, 1.0),
