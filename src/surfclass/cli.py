@@ -6,6 +6,7 @@ import json
 import sys
 import tempfile
 from collections.abc import Callable
+from dataclasses import replace
 from functools import wraps
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
@@ -377,6 +378,9 @@ def step_printer(total: int) -> Callable[[str, dict[str, Any]], None]:
 def reproduce_command(
     dataset: PreparedArgument,
     budget: Annotated[str, typer.Option(help="paper (80x20 tuning, 150+150 epochs), fast or smoke.")] = "fast",
+    resample_train: Annotated[
+        bool, typer.Option(help="Deep models tune and train on windows from a fresh random phase each epoch.")
+    ] = False,
     protocol: Annotated[str, typer.Option(help="Comma-separated protocols: paper, runs.")] = "paper",
     seeds: Annotated[int, typer.Option(help="Training seeds per cell (mean ± std).")] = 1,
     models: Annotated[str | None, typer.Option(help="Comma-separated models (default: the four deep ones).")] = None,
@@ -395,9 +399,10 @@ def reproduce_command(
     from surfclass.baselines import BASELINES
     from surfclass.reproduce import DEEP_MODELS, ReproduceConfig, Reproduction, get_budget, write_report
 
+    chosen_budget = get_budget(budget)
     config = ReproduceConfig(
         dataset=dataset,
-        budget=get_budget(budget),
+        budget=replace(chosen_budget, resample_train=True) if resample_train else chosen_budget,
         protocols=split_list(protocol) or (),
         seeds=seeds,
         models=(split_list(models) or DEEP_MODELS) + (BASELINES if baselines else ()),
@@ -411,9 +416,9 @@ def reproduce_command(
     reproduction = Reproduction(config, workdir)
     total = reproduction.pending()
     if report_only:
-        console.print(f"{dataset}: {total} step(s) not computed under the {budget} budget are left out")
+        console.print(f"{dataset}: {total} step(s) not computed under the {config.budget.key} budget are left out")
     else:
-        console.print(f"{dataset}: {total} step(s) to compute under the {budget} budget")
+        console.print(f"{dataset}: {total} step(s) to compute under the {config.budget.key} budget")
         reproduction.on_step = step_printer(total)
         reproduction.run()
     paths = write_report(reproduction, results)

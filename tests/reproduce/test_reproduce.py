@@ -65,13 +65,19 @@ def test_budget_keys_stay_and_a_resampling_budget_passes_it_on(workdir):
     assert keys == {"paper": "paper-0a68c38c", "fast": "fast-8c2951b6", "smoke": "smoke-c968540f"}
     resampling = replace(TINY, resample_train=True)
     assert resampling.key != TINY.key
-    config = replace(finished_config(), budget=resampling, protocols=("paper",), seeds=1, models=("cnn",))
+    config = replace(finished_config(), budget=resampling, protocols=("paper",), seeds=1, models=("cnn", "gbm"))
     reproduction = reproduce(replace(config, feature_sets=("set_1",)), workdir)
-    (record,) = reproduction.cell_records()
+    record, baseline = reproduction.cell_records()
     assert record["tuning"]["study"].endswith(f"-params-resampled-{resampling.key}")
     bundle = json.loads((workdir / record["runs"][0]["run"] / "bundle.json").read_text())
     assert bundle["train_config"]["resample_train"] is True
     assert bundle["metrics"]["training"]["train_windows"] > 0
+    # the baselines never resample: their cells are shared with the budget that does not
+    folder = workdir / "reproduce" / "borealtc"
+    assert reproduction.cell_path("paper", "cnn", "set_1") == folder / resampling.key / "paper/cells/cnn-set_1.json"
+    assert reproduction.cell_path("paper", "gbm", "set_1") == folder / TINY.key / "paper/cells/gbm-set_1.json"
+    plain = Reproduction(replace(config, budget=TINY, models=("gbm",), feature_sets=("set_1",)), workdir)
+    assert plain.pending() == 0 and plain.cell_records() == [baseline]
 
 
 def test_every_step_runs_once_in_order(finished):
@@ -240,12 +246,14 @@ def test_workers_compute_each_step_once_with_the_same_numbers(finished, parallel
         assert record["runs"][0]["test_accuracy"] == reference["runs"][0]["test_accuracy"]
 
 
-def test_workers_start_deep_models_on_the_fastest_view_first(workdir):
-    reproduction = Reproduction(replace(finished_config(), models=("gbm", "cnn", "rnn")), workdir)
+def test_workers_start_deep_models_on_the_fastest_view_first_and_the_slowest_model_first(workdir):
+    models = ("gbm", "cnn", "rnn", "transformer", "mamba")
+    reproduction = Reproduction(replace(finished_config(), models=models), workdir)
     chains = sorted(dict.fromkeys(chain for _, chain, _, _ in reproduction.steps()), key=reproduction.chain_priority)
+    slowest_first = ("transformer", "mamba", "rnn", "cnn")
     assert [tuple(chain) for chain in chains] == [
-        *[(protocol, model, "imu") for protocol in ("paper", "runs") for model in ("cnn", "rnn")],
-        *[(protocol, model, "pro") for protocol in ("paper", "runs") for model in ("cnn", "rnn")],
+        *[(protocol, model, "imu") for model in slowest_first for protocol in ("paper", "runs")],
+        *[(protocol, model, "pro") for model in slowest_first for protocol in ("paper", "runs")],
         ("paper", "gbm", "imu"),
         ("runs", "gbm", "imu"),
         ("paper", "gbm", "pro"),
@@ -288,9 +296,15 @@ def test_run_directories_follow_the_training_config(finished, workdir):
 
 def test_report_only_writes_the_table_of_what_is_finished(workdir, tmp_path):
     args = ["reproduce", "borealtc", "--budget", "smoke", "--sets", "set_1", "--report-only"]
-    result = CliRunner().invoke(app, [*args, "--workdir", str(workdir), "--results", str(tmp_path)])
+    folders = ["--workdir", str(workdir), "--results", str(tmp_path)]
+    result = CliRunner().invoke(app, [*args, *folders])
     assert result.exit_code == 0, result.output
-    assert "borealtc: 8 step(s) not computed under the smoke budget are left out" in result.stdout
+    assert "borealtc: 8 step(s) not computed under the smoke-c968540f budget are left out" in result.stdout
     table = (tmp_path / "borealtc" / "table.md").read_text()
     assert "Budget `smoke`" in table and "## paper protocol" not in table and "Time: 0.0 min" in table
     assert json.loads((tmp_path / "borealtc" / "table.json").read_text())["cells"] == []
+    resampled = CliRunner().invoke(app, [*args, "--resample-train", *folders])
+    assert resampled.exit_code == 0, resampled.output
+    key = replace(get_budget("smoke"), resample_train=True).key
+    assert key != "smoke-c968540f" and f"8 step(s) not computed under the {key} budget" in resampled.stdout
+    assert "a fresh random phase per segment at each epoch" in (tmp_path / "borealtc" / "table.md").read_text()

@@ -235,7 +235,7 @@ def markdown(
     table = f" — {meta['table']} of the paper" if meta["table"] else ""
     strides = ", ".join(f"{rows_} rows on `{view}`" for view, rows_ in meta["train_stride_rows"].items())
     if budget.get("resample_train"):
-        strides += "; a fresh random phase per segment at each epoch"
+        strides += "; the deep models draw them from a fresh random phase per segment at each epoch"
     lines = [
         f"# {reproduction.config.dataset}{table}",
         "",

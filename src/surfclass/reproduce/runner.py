@@ -37,6 +37,8 @@ from surfclass.tuning import TuneConfig, finished_trial_seconds, tune
 
 #: the paper's four deep models, in its column order
 DEEP_MODELS = ("rnn", "cnn", "mamba", "transformer")
+#: the deep models by their cost per cell under the `fast` budget, the slowest first
+SLOWEST_FIRST = ("transformer", "mamba", "rnn", "cnn")
 
 
 @dataclass(frozen=True)
@@ -148,6 +150,8 @@ class Reproduction:
         self.reference = reference_for(config.dataset)
         self.plan = make_plan(config, self.prepared, self.reference)
         self.folder = reproduce_dir(workdir, config.dataset, config.budget)
+        # the baselines never resample their training windows: budgets that differ in that alone share their cells
+        self.baseline_folder = reproduce_dir(workdir, config.dataset, replace(config.budget, resample_train=False))
         self.on_step = on_step or (lambda _label, _record: None)
 
     # -- layout ---------------------------------------------------------------------------------
@@ -155,7 +159,8 @@ class Reproduction:
         return self.folder / protocol / "seq_len" / f"{model}-{view}.json"
 
     def cell_path(self, protocol: str, model: str, features: str) -> Path:
-        return self.folder / protocol / "cells" / f"{model}-{features}.json"
+        folder = self.folder if is_deep(model) else self.baseline_folder
+        return folder / protocol / "cells" / f"{model}-{features}.json"
 
     def storage(self, protocol: str) -> str:
         path = self.folder / protocol / "studies.db"
@@ -227,9 +232,11 @@ class Reproduction:
         if errors:
             raise errors[0]
 
-    def chain_priority(self, chain: Chain) -> tuple[bool, float]:
-        """Workers start the costly chains first: deep models on the views of the highest rate (longest windows)."""
-        return not is_deep(chain.model), -self.prepared.view(chain.view).rate
+    def chain_priority(self, chain: Chain) -> tuple[bool, float, int]:
+        """Workers start the costly chains first: deep models on the views of the highest rate (longest windows),
+        the slowest model first within a view (Transformer, then Mamba, GRU and CNN, as measured on BorealTC)."""
+        cost_rank = SLOWEST_FIRST.index(chain.model) if chain.model in SLOWEST_FIRST else len(SLOWEST_FIRST)
+        return not is_deep(chain.model), -self.prepared.view(chain.view).rate, cost_rank
 
     def chain_config(self, chain: Chain, threads: int) -> ReproduceConfig:
         """The reproduction of one chain alone, in one process with `threads` threads."""
