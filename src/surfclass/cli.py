@@ -393,6 +393,12 @@ def reproduce_command(
     jobs: Annotated[int, typer.Option(help="Tuning worker processes per study.")] = 1,
     workers: Annotated[int, typer.Option(help="Processes computing chains (protocol, model, view) at once.")] = 1,
     report_only: Annotated[bool, typer.Option(help="Only write the tables from the finished cells.")] = False,
+    from_table: Annotated[
+        list[Path] | None,
+        typer.Option(
+            help="A table.json of this reproduction: its finished steps are taken, not computed (repeatable)."
+        ),
+    ] = None,
     workdir: WorkdirOption = None,
 ) -> None:
     """Tune, train and evaluate every cell of a dataset's paper table; skip finished cells; write the tables."""
@@ -414,6 +420,9 @@ def reproduce_command(
         workers=workers,
     )
     reproduction = Reproduction(config, workdir)
+    for table in from_table or []:
+        written, present = reproduction.import_table(table)
+        console.print(f"{table}: took {written} finished step(s) ({present} already in the work directory)")
     total = reproduction.pending()
     if report_only:
         console.print(f"{dataset}: {total} step(s) not computed under the {config.budget.key} budget are left out")

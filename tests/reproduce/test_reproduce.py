@@ -308,3 +308,105 @@ def test_report_only_writes_the_table_of_what_is_finished(workdir, tmp_path):
     key = replace(get_budget("smoke"), resample_train=True).key
     assert key != "smoke-c968540f" and f"8 step(s) not computed under the {key} budget" in resampled.stdout
     assert "a fresh random phase per segment at each epoch" in (tmp_path / "borealtc" / "table.md").read_text()
+
+
+def fresh_workdir(workdir, tmp_path):
+    """A work directory holding only the prepared dataset of `workdir`."""
+    fresh = tmp_path / "fresh"
+    shutil.copytree(workdir / "prepared", fresh / "prepared")
+    return fresh
+
+
+def test_a_table_json_continues_the_reproduction_in_an_empty_workdir(finished, workdir, tmp_path):
+    reproduction, _ = finished
+    first = write_report(reproduction, tmp_path / "first")
+    fresh = fresh_workdir(workdir, tmp_path)
+    again = Reproduction(finished_config(), fresh)
+    assert again.pending() == reproduction.pending() + 16  # 8 stage-1 studies and 8 cells
+    assert again.import_table(first["json"]) == (16, 0)
+    assert again.pending() == 0 and again.import_table(first["json"]) == (0, 16)
+    steps = []
+    reproduce(finished_config(), fresh, on_step=lambda label, record: steps.append(label))
+    assert steps == [] and not (fresh / "runs").exists()  # nothing computed
+    second = write_report(again, tmp_path / "second")
+    assert second["md"].read_text() == first["md"].read_text()
+    assert json.loads(second["json"].read_text())["cells"] == json.loads(first["json"].read_text())["cells"]
+    for name in ("confusion-paper-set_1", "confusion-runs-set_4"):  # drawn from the records' matrices
+        assert second[name].stat().st_size > 1000
+
+
+def test_a_table_without_confusion_matrices_still_gives_its_table(finished, workdir, tmp_path):
+    reproduction, _ = finished
+    table = json.loads(write_report(reproduction, tmp_path / "first")["json"].read_text())
+    for record in table["records"]:
+        for run in record["runs"]:
+            del run["test_confusion"]
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps(table))
+    again = Reproduction(finished_config(), fresh_workdir(workdir, tmp_path))
+    assert again.import_table(old) == (16, 0)
+    paths = write_report(again, tmp_path / "second")
+    assert not any(name.startswith("confusion-") for name in paths)  # their runs are not in this work directory
+    assert json.loads(paths["json"].read_text())["cells"] == table["cells"]
+
+
+def test_a_resampling_reproduction_takes_only_the_baseline_cells_of_a_plain_table(finished, workdir, tmp_path):
+    reproduction, _ = finished
+    table = json.loads(write_report(reproduction, tmp_path / "first")["json"].read_text())
+    table["records"].append({**table["records"][0], "model": "gbm", "tuning": None})
+    plain = tmp_path / "plain.json"
+    plain.write_text(json.dumps(table))
+    config = replace(finished_config(), budget=replace(TINY, resample_train=True), models=("cnn", "gbm"))
+    again = Reproduction(config, fresh_workdir(workdir, tmp_path))
+    assert again.import_table(plain) == (1, 0)
+    record = table["records"][-1]
+    path = again.cell_path(record["protocol"], "gbm", record["features"])
+    assert path.parent.parent.parent.name == TINY.key and read_record(path, "runs") == record
+
+
+@pytest.mark.parametrize(
+    "change, error, message",
+    [
+        ({"data_fingerprint": "0" * 64}, DataError, r"old\.json: computed on other data \(fingerprint 000000000000,"),
+        (
+            {"budget": {**TINY.to_dict(), "epochs": 9}},
+            ConfigError,
+            r"computed under the tiny-\w{8} budget; this .* tiny-",
+        ),
+        (
+            {"split_seed": 7},
+            ConfigError,
+            r"has seeds, split seed and chunk seconds \(2, 7, 4\.0\); this .* \(2, 69, 4\.0\)",
+        ),
+        ({"dataset": "kedzierski-4w"}, ConfigError, r"old\.json is a table of 'kedzierski-4w', not of 'borealtc'"),
+        ({"budget": {"name": "tiny", "width": 3}}, DataError, r"the table's budget is not a budget"),
+        (
+            {"records": None, "stage1": None, "seeds": None},
+            DataError,
+            r"not a reproduction table\.json: it lacks seeds, records, stage1$",
+        ),
+    ],
+)
+def test_a_table_of_another_reproduction_is_refused(finished, workdir, tmp_path, change, error, message):
+    reproduction, _ = finished
+    table = json.loads(write_report(reproduction, tmp_path / "first")["json"].read_text())
+    table.update(change)
+    for key in [k for k, v in change.items() if v is None]:
+        del table[key]
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps(table))
+    again = Reproduction(finished_config(), fresh_workdir(workdir, tmp_path))
+    with pytest.raises(error, match=message):
+        again.import_table(old)
+    assert again.pending() == 16  # nothing written
+
+
+def test_the_cli_names_a_table_it_refuses(finished, workdir, tmp_path):
+    reproduction, _ = finished
+    first = write_report(reproduction, tmp_path / "first")
+    fresh = fresh_workdir(workdir, tmp_path)
+    args = ["reproduce", "borealtc", "--budget", "smoke", "--chunk-seconds", "4", "--seeds", "2", "--report-only"]
+    result = CliRunner().invoke(app, [*args, "--from-table", str(first["json"]), "--workdir", str(fresh)])
+    assert result.exit_code == 2, result.output
+    assert "computed under the tiny-" in result.output and "this reproduction uses smoke-c968540f" in result.output
+    assert not (fresh / "reproduce").exists()

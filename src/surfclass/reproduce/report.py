@@ -301,8 +301,28 @@ def csv_text(rows: list[dict[str, Any]]) -> str:
     return text.getvalue()
 
 
+def with_confusions(records: list[dict[str, Any]], workdir: str | Path | None) -> list[dict[str, Any]]:
+    """The records with each run's test confusion matrix, read from its run folder where the record lacks it.
+
+    Records written before they kept the matrix have it only in their run; imported from a table
+    without their runs, they stay without it."""
+    root = resolve_workdir(workdir)
+    completed = []
+    for record in records:
+        runs = []
+        for run in record["runs"]:
+            metrics_path = root / run["run"] / "metrics.json"
+            if "test_confusion" not in run and metrics_path.is_file():
+                run = {**run, "test_confusion": read_json(metrics_path)["test"]["confusion"]}
+            runs.append(run)
+        completed.append({**record, "runs": runs})
+    return completed
+
+
 def plot_confusions(reproduction: Reproduction, records: list[dict[str, Any]], folder: Path) -> list[Path]:
-    """Confusion matrix of the best model per set and protocol, chosen by validation accuracy."""
+    """Confusion matrix of the best model per set and protocol, chosen by validation accuracy.
+
+    A set is skipped where that model's record has no matrix (see `with_confusions`)."""
     paths = []
     classes = reproduction.prepared.classes
     for protocol in PROTOCOL_TEXT:
@@ -311,10 +331,12 @@ def plot_confusions(reproduction: Reproduction, records: list[dict[str, Any]], f
             if not candidates:
                 continue
             best = max(candidates, key=lambda r: statistics.fmean(x["val_accuracy"] for x in r["runs"]))
-            metrics = read_json(resolve_workdir(reproduction.workdir) / best["runs"][0]["run"] / "metrics.json")
+            confusion = best["runs"][0].get("test_confusion")
+            if confusion is None:
+                continue
             path = folder / f"confusion-{protocol}-{features}.png"
             title = f"{reproduction.config.dataset} {features} {best['model']} ({protocol} protocol, seed 0)"
-            plot_confusion(metrics["test"]["confusion"], classes, path, title)
+            plot_confusion(confusion, classes, path, title)
             paths.append(path)
     return paths
 
@@ -348,7 +370,7 @@ def plot_vs_paper(reproduction: Reproduction, rows: list[dict[str, Any]], path: 
 def write_report(reproduction: Reproduction, results_dir: str | Path) -> dict[str, Path]:
     """Write table.md/.csv/.json and the plots into `<results_dir>/<dataset>/`; returns their paths."""
     folder = Path(results_dir) / reproduction.config.dataset
-    records = reproduction.cell_records()
+    records = with_confusions(reproduction.cell_records(), reproduction.workdir)
     stage1 = reproduction.stage1_records()
     reference = reproduction.reference
     authors_best = reference.authors_best if reference else None

@@ -268,6 +268,60 @@ class Reproduction:
         paths = sorted(self.folder.glob("*/seq_len/*.json"))
         return [read_record(p, "seq_len") for p in paths]
 
+    def import_table(self, path: str | Path) -> tuple[int, int]:
+        """Take the finished steps of a reproduction's `table.json` into this work directory.
+
+        The table must come from the same prepared data (fingerprint), split and budget; a table of the
+        same budget with or without `resample_train` gives only its baseline cells, which both share.
+        A record already here is kept. Returns how many records were written and how many were here.
+        """
+        path = Path(path)
+        try:
+            table = read_json(path)
+        except (OSError, ValueError) as error:
+            raise DataError(f"cannot read the reproduction table ({error})", file=path) from None
+        needed = ("dataset", "budget", "seeds", "split_seed", "chunk_seconds", "data_fingerprint", "records", "stage1")
+        missing = [key for key in needed if not isinstance(table, dict) or key not in table]
+        if missing:
+            raise DataError(f"not a reproduction table.json: it lacks {', '.join(missing)}", file=path)
+        config = self.config
+        if table["dataset"] != config.dataset:
+            raise ConfigError(f"{path} is a table of {table['dataset']!r}, not of {config.dataset!r}")
+        if table["data_fingerprint"] != self.prepared.fingerprint:
+            raise DataError(
+                f"computed on other data (fingerprint {table['data_fingerprint'][:12]}, the prepared "
+                f"{config.dataset} has {self.prepared.fingerprint[:12]}); prepare the same source and options",
+                file=path,
+            )
+        ours = (config.seeds, config.split_seed, config.chunk_seconds)
+        theirs = (table["seeds"], table["split_seed"], table["chunk_seconds"])
+        if theirs != ours:
+            raise ConfigError(f"{path} has seeds, split seed and chunk seconds {theirs}; this reproduction uses {ours}")
+        try:
+            budget = Budget(**table["budget"])
+        except TypeError as error:
+            raise DataError(f"the table's budget is not a budget ({error})", file=path) from None
+        if budget == config.budget:
+            records = [("cell", r) for r in table["records"]] + [("stage1", r) for r in table["stage1"]]
+        elif replace(budget, resample_train=False) == replace(config.budget, resample_train=False):
+            records = [("cell", r) for r in table["records"] if not is_deep(r["model"])]
+        else:
+            raise ConfigError(
+                f"{path} was computed under the {budget.key} budget; this reproduction uses {config.budget.key}"
+            )
+        written = present = 0
+        for kind, record in records:
+            if kind == "cell":
+                target = self.cell_path(record["protocol"], record["model"], record["features"])
+            else:
+                target = self.stage1_path(record["protocol"], record["model"], record["view"])
+            if target.is_file():
+                present += 1
+                continue
+            write_json_atomic(target, record)
+            written += 1
+        return written, present
+
     # -- steps ----------------------------------------------------------------------------------
     def tune_config(self, protocol: str, model: str, features: str, stage: str, seq_len: int | None) -> TuneConfig:
         budget = self.config.budget
@@ -362,6 +416,7 @@ class Reproduction:
                     "test_accuracy": metrics["test"]["accuracy"],
                     "test_macro_f1": metrics["test"]["macro"]["f1"],
                     "test_windows": metrics["test"]["windows"],
+                    "test_confusion": metrics["test"]["confusion"],
                     "seq_len": read_json(result.path / "bundle.json")["seq_len"],
                     "epochs": metrics["training"]["epochs"],
                     "seconds": seconds,
