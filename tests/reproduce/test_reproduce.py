@@ -380,6 +380,8 @@ def test_a_resampling_reproduction_takes_only_the_baseline_cells_of_a_plain_tabl
         ),
         ({"dataset": "kedzierski-4w"}, ConfigError, r"old\.json is a table of 'kedzierski-4w', not of 'borealtc'"),
         ({"budget": {"name": "tiny", "width": 3}}, DataError, r"the table's budget is not a budget"),
+        ({"records": [{"model": "cnn"}] * 2}, DataError, r"old\.json: a step record of the table lacks 'protocol'"),
+        ({"stage1": ["set_6"]}, DataError, r"old\.json: a step record of the table is not a JSON object"),
         (
             {"records": None, "stage1": None, "seeds": None},
             DataError,

@@ -301,20 +301,25 @@ class Reproduction:
             budget = Budget(**table["budget"])
         except TypeError as error:
             raise DataError(f"the table's budget is not a budget ({error})", file=path) from None
-        if budget == config.budget:
-            records = [("cell", r) for r in table["records"]] + [("stage1", r) for r in table["stage1"]]
-        elif replace(budget, resample_train=False) == replace(config.budget, resample_train=False):
-            records = [("cell", r) for r in table["records"] if not is_deep(r["model"])]
-        else:
+        same_budget = budget == config.budget
+        if not same_budget and replace(budget, resample_train=False) != replace(config.budget, resample_train=False):
             raise ConfigError(
                 f"{path} was computed under the {budget.key} budget; this reproduction uses {config.budget.key}"
             )
+        try:  # every target first: a broken record stops the import before anything is written
+            steps = [
+                (self.cell_path(r["protocol"], r["model"], r["features"]), r)
+                for r in table["records"]
+                if same_budget or not is_deep(r["model"])
+            ]
+            if same_budget:
+                steps += [(self.stage1_path(r["protocol"], r["model"], r["view"]), r) for r in table["stage1"]]
+        except KeyError as error:
+            raise DataError(f"a step record of the table lacks {error}", file=path) from None
+        except TypeError:
+            raise DataError("a step record of the table is not a JSON object", file=path) from None
         written = present = 0
-        for kind, record in records:
-            if kind == "cell":
-                target = self.cell_path(record["protocol"], record["model"], record["features"])
-            else:
-                target = self.stage1_path(record["protocol"], record["model"], record["view"])
+        for target, record in steps:
             if target.is_file():
                 present += 1
                 continue
