@@ -310,6 +310,17 @@ def test_report_only_writes_the_table_of_what_is_finished(workdir, tmp_path):
     assert "a fresh random phase per segment at each epoch" in (tmp_path / "borealtc" / "table.md").read_text()
 
 
+def finished_table(finished, tmp_path):
+    """The `table.json` of the finished reproduction, as data."""
+    reproduction, _ = finished
+    return json.loads(write_report(reproduction, tmp_path / "first")["json"].read_text())
+
+
+def write_table(table, path):
+    path.write_text(json.dumps(table))
+    return path
+
+
 def fresh_workdir(workdir, tmp_path):
     """A work directory holding only the prepared dataset of `workdir`."""
     fresh = tmp_path / "fresh"
@@ -336,13 +347,11 @@ def test_a_table_json_continues_the_reproduction_in_an_empty_workdir(finished, w
 
 
 def test_a_table_without_confusion_matrices_still_gives_its_table(finished, workdir, tmp_path):
-    reproduction, _ = finished
-    table = json.loads(write_report(reproduction, tmp_path / "first")["json"].read_text())
+    table = finished_table(finished, tmp_path)
     for record in table["records"]:
         for run in record["runs"]:
             del run["test_confusion"]
-    old = tmp_path / "old.json"
-    old.write_text(json.dumps(table))
+    old = write_table(table, tmp_path / "old.json")
     again = Reproduction(finished_config(), fresh_workdir(workdir, tmp_path))
     assert again.import_table(old) == (16, 0)
     paths = write_report(again, tmp_path / "second")
@@ -351,11 +360,9 @@ def test_a_table_without_confusion_matrices_still_gives_its_table(finished, work
 
 
 def test_a_resampling_reproduction_takes_only_the_baseline_cells_of_a_plain_table(finished, workdir, tmp_path):
-    reproduction, _ = finished
-    table = json.loads(write_report(reproduction, tmp_path / "first")["json"].read_text())
+    table = finished_table(finished, tmp_path)
     table["records"].append({**table["records"][0], "model": "gbm", "tuning": None})
-    plain = tmp_path / "plain.json"
-    plain.write_text(json.dumps(table))
+    plain = write_table(table, tmp_path / "plain.json")
     config = replace(finished_config(), budget=replace(TINY, resample_train=True), models=("cnn", "gbm"))
     again = Reproduction(config, fresh_workdir(workdir, tmp_path))
     assert again.import_table(plain) == (1, 0)
@@ -390,13 +397,11 @@ def test_a_resampling_reproduction_takes_only_the_baseline_cells_of_a_plain_tabl
     ],
 )
 def test_a_table_of_another_reproduction_is_refused(finished, workdir, tmp_path, change, error, message):
-    reproduction, _ = finished
-    table = json.loads(write_report(reproduction, tmp_path / "first")["json"].read_text())
+    table = finished_table(finished, tmp_path)
     table.update(change)
     for key in [k for k, v in change.items() if v is None]:
         del table[key]
-    old = tmp_path / "old.json"
-    old.write_text(json.dumps(table))
+    old = write_table(table, tmp_path / "old.json")
     again = Reproduction(finished_config(), fresh_workdir(workdir, tmp_path))
     with pytest.raises(error, match=message):
         again.import_table(old)
