@@ -56,7 +56,7 @@ META_KEYS = {
 
 
 def test_names_are_not_in_the_model_registry():
-    assert BASELINES == ("minirocket", "gbm") and all(map(is_baseline, BASELINES))
+    assert BASELINES == ("gbm", "minirocket") and all(map(is_baseline, BASELINES))
     assert not set(BASELINES) & set(list_models()) and not is_baseline("cnn")
 
 
@@ -159,7 +159,7 @@ def test_cli_trains_a_baseline_and_lists_baselines_as_valid_models(baseline_work
     assert result.exit_code == 0, result.output
     assert 0 <= json.loads(result.stdout)["metrics"]["test"]["accuracy"] <= 1
     wrong = CliRunner().invoke(app, [*args, "--model", "forest"])
-    assert wrong.exit_code == 2 and "valid models: cnn, mamba, rnn, transformer, minirocket, gbm" in wrong.output
+    assert wrong.exit_code == 2 and "valid models: cnn, mamba, rnn, transformer, gbm, minirocket" in wrong.output
 
 
 @pytest.mark.parametrize(("model", "stride"), [("gbm", 4), ("minirocket", 12)])

@@ -12,8 +12,9 @@ from surfclass.cli import app
 from surfclass.datasets.store import prepare
 from surfclass.errors import ConfigError, DataError
 from surfclass.reproduce import BUDGETS, Budget, ReproduceConfig, Reproduction, get_budget, reproduce, write_report
+from surfclass.reproduce.provenance import computed_at, git_commit, machine
 from surfclass.reproduce.reference import reference_for
-from surfclass.reproduce.report import accuracy_text, goals, step_seconds, summarise_cell
+from surfclass.reproduce.report import accuracy_text, computed_at_text, goals, step_seconds, summarise_cell
 from surfclass.reproduce.runner import read_record
 from surfclass.training.config import TrainConfig
 from surfclass.training.trainer import run_directory
@@ -165,6 +166,21 @@ def test_report_tables_agree_with_the_records(finished, tmp_path):
     )
     for name in ("confusion-paper-set_1", "confusion-runs-set_4", "vs_paper"):
         assert paths[name].stat().st_size > 1000
+    here = {"commit": git_commit(), "machine": machine()}
+    assert all(r["commit"] == here["commit"] and r["machine"] == here["machine"] for r in meta["records"])
+    assert meta["computed_at"] == [{**here, "steps": 16}]  # 8 cells and 8 stage-1 studies
+    assert f"- Steps computed at: commit `{here['commit']}` on {here['machine']} (16)." in table
+
+
+def test_steps_without_a_recorded_commit_are_counted_apart():
+    old = [cell("set_1", "cnn", [0.9]), cell("set_2", "cnn", [0.8])]
+    new = [{**cell("set_3", "cnn", [0.7]), "commit": "abc", "machine": "m"}]
+    entries = computed_at([*new, *old])
+    assert entries == [{"commit": None, "machine": None, "steps": 2}, {"commit": "abc", "machine": "m", "steps": 1}]
+    assert computed_at_text(entries) == (
+        "not recorded (2, computed before step records kept their commit); commit `abc` on m (1)"
+    )
+    assert computed_at_text([]) == "no steps yet"
 
 
 def cell(features, model, accuracies, protocol="paper"):

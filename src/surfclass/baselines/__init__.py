@@ -16,7 +16,7 @@ from typing import Any
 from surfclass.errors import ConfigError
 
 #: the baseline names, as given to `TrainConfig.model` / `surfclass train --model`
-BASELINES = ("minirocket", "gbm")
+BASELINES = ("gbm", "minirocket")
 INSTALL_HINT = 'pip install "surfclass[baselines]"'
 #: the third-party package each baseline needs
 _REQUIRES = {"minirocket": "aeon", "gbm": "lightgbm"}

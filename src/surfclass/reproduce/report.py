@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
-import os
-import platform
 import statistics
-import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -15,12 +12,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-import torch
 
 from surfclass import __version__
 from surfclass.evaluation.plots import plot_confusion, save_figure
 from surfclass.io import read_json, write_json_atomic, write_text_atomic
 from surfclass.paths import resolve_workdir
+from surfclass.reproduce.provenance import computed_at, git_commit, machine
 from surfclass.reproduce.runner import Reproduction, is_deep
 
 MODEL_TITLES = {
@@ -40,21 +37,6 @@ CSV_FIELDS = [
     "beats_authors_best", "val_accuracy_mean", "macro_f1_mean", "seq_len", "seq_seconds", "lr",
     "tune_seconds", "train_seconds", "seconds", "wall_seconds", "time_seconds",
 ]  # fmt: skip
-
-
-def git_commit() -> str:
-    """The source checkout's commit (with `+dirty` for uncommitted changes), or `unknown`."""
-    folder = Path(__file__).resolve().parent
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short=10", "HEAD"], cwd=folder, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--", "."], cwd=folder.parent, capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return f"{commit}+dirty" if dirty else commit
 
 
 def step_seconds(record: dict[str, Any]) -> float:
@@ -93,7 +75,13 @@ def summarise_cell(record: dict[str, Any], reference_value: float | None, author
     }
 
 
-def header(reproduction: Reproduction, summary: list[dict[str, Any]], stage1: list[dict[str, Any]]) -> dict[str, Any]:
+def header(
+    reproduction: Reproduction,
+    summary: list[dict[str, Any]],
+    records: list[dict[str, Any]],
+    stage1: list[dict[str, Any]],
+) -> dict[str, Any]:
+    """The table's header: dataset, protocols, budget, seeds, data, provenance and time."""
     config, budget = reproduction.config, reproduction.config.budget
     strides = {view: budget.stride(reproduction.prepared.view(view).rate) for view in reproduction.plan.representative}
     stage1_seconds = sum(step_seconds(r) for r in stage1)
@@ -109,12 +97,24 @@ def header(reproduction: Reproduction, summary: list[dict[str, Any]], stage1: li
         "data_fingerprint": reproduction.prepared.fingerprint,
         "surfclass_version": __version__,
         "commit": git_commit(),
-        "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} CPUs, torch {torch.__version__}",
+        "machine": machine(),
+        "computed_at": computed_at([*records, *stage1]),
         "threads": config.threads,
         "seconds_stage1": stage1_seconds,
         "seconds_cells": sum(row["time_seconds"] for row in summary),
         "seconds_total": stage1_seconds + sum(row["time_seconds"] for row in summary),
     }
+
+
+def computed_at_text(entries: list[dict[str, Any]]) -> str:
+    """`computed_at` in words: each commit and machine with its number of steps."""
+    parts = [
+        f"commit `{e['commit']}` on {e['machine']} ({e['steps']})"
+        if e["commit"] is not None
+        else f"not recorded ({e['steps']}, computed before step records kept their commit)"
+        for e in entries
+    ]
+    return "; ".join(parts) or "no steps yet"
 
 
 def accuracy_text(row: dict[str, Any] | None, bold_allowed: bool = True) -> str:
@@ -250,8 +250,9 @@ def markdown(
         f" one training window every {budget['stride_seconds']:g} s ({strides}); test uses every window.",
         f"- Seeds: {meta['seeds']} training seed(s) per cell (0..{meta['seeds'] - 1}); tuning seed 0;"
         f" split seed {meta['split_seed']}.",
-        f"- Data fingerprint `{meta['data_fingerprint'][:16]}`; surfclass {meta['surfclass_version']},"
+        f"- Data fingerprint `{meta['data_fingerprint'][:16]}`; written by surfclass {meta['surfclass_version']},"
         f" commit `{meta['commit']}`; {meta['machine']}.",
+        f"- Steps computed at: {computed_at_text(meta['computed_at'])}.",
         f"- Time: {meta['seconds_total'] / 60:.1f} min in total ({meta['seconds_stage1'] / 60:.1f} min for"
         f" stage 1, {meta['seconds_cells'] / 60:.1f} min for the cells), the sum of the steps' times (wall time,"
         " or the sum of trial and epoch times where larger: a step resumed after a kill).",
@@ -382,7 +383,7 @@ def write_report(reproduction: Reproduction, results_dir: str | Path) -> dict[st
         )
         for r in records
     ]
-    meta = header(reproduction, rows, stage1)
+    meta = header(reproduction, rows, records, stage1)
     paths = {"md": folder / "table.md", "csv": folder / "table.csv", "json": folder / "table.json"}
     write_text_atomic(paths["md"], markdown(reproduction, meta, rows, stage1) + "\n")
     write_text_atomic(paths["csv"], csv_text(rows))

@@ -29,6 +29,7 @@ from surfclass.io import read_json, write_json_atomic
 from surfclass.models import list_models
 from surfclass.paths import resolve_workdir
 from surfclass.reproduce.budgets import Budget
+from surfclass.reproduce.provenance import stamp
 from surfclass.reproduce.reference import Reference, reference_for
 from surfclass.splits import PROTOCOLS, SplitConfig
 from surfclass.training.config import TrainConfig
@@ -200,6 +201,7 @@ class Reproduction:
             record = compute()
             # wall time of this computation (a step resumed after a kill counts its last session only)
             record["wall_seconds"] = time.perf_counter() - started
+            record.update(stamp())
             write_json_atomic(path, record)
             self.on_step(label, record)
         return self.cell_records()
