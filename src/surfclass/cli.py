@@ -377,7 +377,9 @@ def step_printer(total: int) -> Callable[[str, dict[str, Any]], None]:
 @reports_errors
 def reproduce_command(
     dataset: PreparedArgument,
-    budget: Annotated[str, typer.Option(help="paper (80x20 tuning, 150+150 epochs), fast or smoke.")] = "fast",
+    budget: Annotated[
+        str, typer.Option(help="paper (80x20 tuning, 150+150 epochs), fast, smoke, or a YAML/JSON budget file.")
+    ] = "fast",
     resample_train: Annotated[
         bool, typer.Option(help="Deep models tune and train on windows from a fresh random phase each epoch.")
     ] = False,

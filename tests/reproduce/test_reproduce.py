@@ -56,7 +56,9 @@ def test_budget_strides_are_in_seconds_of_data():
     assert fast.stride(100.0) == 40 and fast.stride(6.5) == 2
     assert BUDGETS["paper"].stride(100.0) == 1
     assert (BUDGETS["paper"].params_trials, BUDGETS["paper"].params_epochs, BUDGETS["paper"].epochs) == (80, 20, 150)
-    with pytest.raises(ConfigError, match="unknown budget 'huge'; expected one of paper, fast, smoke"):
+    with pytest.raises(
+        ConfigError, match="unknown budget 'huge'; expected one of paper, fast, smoke or a YAML/JSON budget file"
+    ):
         get_budget("huge")
 
 
@@ -79,6 +81,56 @@ def test_budget_keys_stay_and_a_resampling_budget_passes_it_on(workdir):
     assert reproduction.cell_path("paper", "gbm", "set_1") == folder / TINY.key / "paper/cells/gbm-set_1.json"
     plain = Reproduction(replace(config, budget=TINY, models=("gbm",), feature_sets=("set_1",)), workdir)
     assert plain.pending() == 0 and plain.cell_records() == [baseline]
+
+
+def budget_file(folder, text, name="budget.yaml"):
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+def test_a_budget_file_starts_from_a_named_budget_or_gives_every_field(tmp_path):
+    path = budget_file(tmp_path, "name: long\nbase: fast\nepochs: 150\nearly_stopping: 20\nresample_train: true\n")
+    budget = get_budget(str(path))
+    assert budget == replace(BUDGETS["fast"], name="long", epochs=150, early_stopping=20, resample_train=True)
+    assert budget.key.startswith("long-") and budget.key != replace(budget, epochs=100).key
+    whole = budget_file(tmp_path, json.dumps({**BUDGETS["smoke"].to_dict(), "name": "mine"}), "mine.json")
+    assert get_budget(str(whole)) == replace(BUDGETS["smoke"], name="mine")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("name: x\nbase: fast\nepoch: 3\n", "unknown budget field(s) epoch; valid: base, name, seq_len_trials"),
+        ("base: fast\n", "'name' must be letters, digits or _ (it names the budget's records), not None"),
+        ("name: fast\nbase: fast\n", "'fast' is a built-in budget; give this budget its own name"),
+        ("name: x\nbase: huge\n", "base 'huge' is not a named budget (paper, fast, smoke)"),
+        ("name: x\nepochs: 3\n", "missing budget field(s) seq_len_trials, seq_len_epochs, params_trials"),
+        ("name: x\nbase: fast\nepochs: 2.5\n", "epochs must be a whole number, not 2.5"),
+        ("name: x\nbase: fast\nparams_trials: 0\n", "params_trials must be > 0"),
+        ("name: x\nbase: fast\nstride_seconds: -1\n", "stride_seconds must be ≥ 0"),
+        ("name: x\nbase: fast\nresample_train: 1\n", "resample_train must be true or false, not 1"),
+        ("- 1\n", "a budget file holds a mapping of budget fields to values"),
+        ("name: [\n", "cannot read budget file"),
+    ],
+)
+def test_a_bad_budget_file_is_named_with_its_problem(tmp_path, text, message):
+    path = budget_file(tmp_path, text)
+    with pytest.raises(ConfigError) as error:
+        get_budget(str(path))
+    assert str(path) in str(error.value) and message in str(error.value)
+
+
+def test_a_budget_file_with_the_numbers_of_a_budget_finds_its_records(finished, workdir, tmp_path):
+    path = budget_file(tmp_path, json.dumps(TINY.to_dict()), "tiny.json")
+    args = ["reproduce", "borealtc", "--budget", str(path), "--protocol", "paper,runs", "--models", "cnn,rnn"]
+    args += ["--sets", "set_1,set_4", "--chunk-seconds", "4", "--seeds", "2", "--report-only"]
+    result = CliRunner().invoke(app, [*args, "--workdir", str(workdir), "--results", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert f"0 step(s) not computed under the {TINY.key} budget" in result.output
+    assert "Budget `tiny`: stage 1 (window length) 2 trials × 3 epochs" in (tmp_path / "borealtc/table.md").read_text()
+    missing = CliRunner().invoke(app, ["reproduce", "borealtc", "--budget", "huge.yaml", "--workdir", str(workdir)])
+    assert missing.exit_code == 2 and "cannot read budget file huge.yaml" in missing.output
 
 
 def test_every_step_runs_once_in_order(finished):

@@ -1,15 +1,19 @@
-"""Named compute budgets of `surfclass reproduce`: tuning trials/epochs, training schedule, window stride.
+"""Compute budgets of `surfclass reproduce`: tuning trials/epochs, training schedule, window stride.
 
 The stride is given in seconds of data so that one budget means the same on 6.5 Hz and 100 Hz
 views: training and tuning use one window every `stride_seconds` (at least every row); the test
-set always uses every window.
+set always uses every window. Besides the named budgets, a YAML/JSON file defines one (`read_budget`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+import re
+from dataclasses import MISSING, asdict, dataclass, fields
+from pathlib import Path
 from typing import Any
+
+import yaml
 
 from surfclass.errors import ConfigError
 from surfclass.io import sha256_json
@@ -62,8 +66,54 @@ BUDGETS: dict[str, Budget] = {
 }
 
 
-def get_budget(name: str) -> Budget:
+#: the budget fields that may be 0 (no extension round, every row); the other numbers must be positive
+MAY_BE_ZERO = ("extend_epochs", "stride_seconds")
+
+
+def get_budget(spec: str) -> Budget:
+    """A named budget, or the budget a YAML/JSON file defines (see `read_budget`)."""
+    if spec in BUDGETS:
+        return BUDGETS[spec]
+    if Path(spec).suffix.lower() in (".yaml", ".yml", ".json"):
+        return read_budget(Path(spec))
+    raise ConfigError(f"unknown budget {spec!r}; expected one of {', '.join(BUDGETS)} or a YAML/JSON budget file")
+
+
+def read_budget(path: Path) -> Budget:
+    """A budget from a file: `name` (its own, not a built-in one), optionally `base` (a named budget whose
+    numbers it starts from), and any of the budget's fields; without `base` every field is required."""
     try:
-        return BUDGETS[name]
-    except KeyError:
-        raise ConfigError(f"unknown budget {name!r}; expected one of {', '.join(BUDGETS)}") from None
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f"cannot read budget file {path}: {exc}") from None
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: a budget file holds a mapping of budget fields to values")
+    raw = dict(raw)
+    known = {f.name: f for f in fields(Budget)}
+    unknown = sorted(set(raw) - set(known) - {"base"})
+    if unknown:
+        raise ConfigError(f"{path}: unknown budget field(s) {', '.join(unknown)}; valid: base, {', '.join(known)}")
+    name = raw.get("name")
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_]+", name):
+        raise ConfigError(f"{path}: 'name' must be letters, digits or _ (it names the budget's records), not {name!r}")
+    if name in BUDGETS:
+        raise ConfigError(f"{path}: {name!r} is a built-in budget; give this budget its own name")
+    base = raw.pop("base", None)
+    if base is not None:
+        if base not in BUDGETS:
+            raise ConfigError(f"{path}: base {base!r} is not a named budget ({', '.join(BUDGETS)})")
+        raw = {**BUDGETS[base].to_dict(), **raw}
+    missing = [n for n, f in known.items() if n not in raw and f.default is MISSING]
+    if missing:
+        raise ConfigError(f"{path}: missing budget field(s) {', '.join(missing)} (or give a 'base' budget)")
+    for field_name, value in raw.items():
+        kind = known[field_name].type
+        if kind == "int" and (isinstance(value, bool) or not isinstance(value, int)):
+            raise ConfigError(f"{path}: {field_name} must be a whole number, not {value!r}")
+        if kind == "float" and (isinstance(value, bool) or not isinstance(value, int | float)):
+            raise ConfigError(f"{path}: {field_name} must be a number of seconds, not {value!r}")
+        if kind == "bool" and not isinstance(value, bool):
+            raise ConfigError(f"{path}: {field_name} must be true or false, not {value!r}")
+        if kind in ("int", "float") and (value < 0 or (value == 0 and field_name not in MAY_BE_ZERO)):
+            raise ConfigError(f"{path}: {field_name} must be {'≥ 0' if field_name in MAY_BE_ZERO else '> 0'}")
+    return Budget(**{**raw, "stride_seconds": float(raw["stride_seconds"])})
