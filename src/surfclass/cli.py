@@ -19,6 +19,7 @@ from surfclass.baselines import BASELINES
 from surfclass.datasets import list_datasets
 from surfclass.datasets.store import PreparedDataset, dataset_info, prepare
 from surfclass.errors import ConfigError, SurfclassError
+from surfclass.io import read_mapping
 from surfclass.paths import resolve_workdir
 from surfclass.splits import PROTOCOLS, SplitConfig, get_split, split_path
 
@@ -205,14 +206,7 @@ def read_params(path: Path | None) -> dict[str, Any]:
     """
     if path is None:
         return {}
-    import yaml
-
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ConfigError(f"cannot read parameters file {path}: {exc}") from None
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: expected a mapping of parameter names to values")
+    raw = read_mapping(path, "parameters", "expected a mapping of parameter names to values")
     if isinstance(raw.get("params"), dict):  # a tuning result
         return {**raw["params"], **({"seq_len": raw["seq_len"]} if "seq_len" in raw else {})}
     return raw

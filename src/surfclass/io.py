@@ -1,4 +1,4 @@
-"""Atomic file writes and content hashes."""
+"""Atomic file writes, content hashes and reading JSON/YAML files."""
 
 from __future__ import annotations
 
@@ -11,6 +11,10 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+import yaml
+
+from surfclass.errors import ConfigError
 
 
 def sha256_file(path: Path, chunk_size: int = 1 << 20) -> str:
@@ -63,6 +67,18 @@ def save_tensors_atomic(path: Path, tensors: dict[str, Any]) -> None:
 def read_json(path: Path) -> Any:
     with open(path) as handle:
         return json.load(handle)
+
+
+def read_mapping(path: Path, kind: str, shape: str) -> dict[str, Any]:
+    """A YAML/JSON file holding one mapping; a file that cannot be read, or holds something else, is a
+    ConfigError: `cannot read <kind> file <path>: ...` or `<path>: <shape>`."""
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f"cannot read {kind} file {path}: {exc}") from None
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: {shape}")
+    return raw
 
 
 @contextmanager

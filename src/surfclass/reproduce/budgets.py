@@ -13,10 +13,8 @@ from dataclasses import MISSING, asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from surfclass.errors import ConfigError
-from surfclass.io import sha256_json
+from surfclass.io import read_mapping, sha256_json
 
 
 @dataclass(frozen=True)
@@ -82,13 +80,7 @@ def get_budget(spec: str) -> Budget:
 def read_budget(path: Path) -> Budget:
     """A budget from a file: `name` (its own, not a built-in one), optionally `base` (a named budget whose
     numbers it starts from), and any of the budget's fields; without `base` every field is required."""
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ConfigError(f"cannot read budget file {path}: {exc}") from None
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: a budget file holds a mapping of budget fields to values")
-    raw = dict(raw)
+    raw = read_mapping(path, "budget", "a budget file holds a mapping of budget fields to values")
     known = {f.name: f for f in fields(Budget)}
     unknown = sorted(set(raw) - set(known) - {"base"})
     if unknown:
