@@ -225,12 +225,16 @@ def train_command(
     params: Annotated[Path | None, typer.Option(help="JSON/YAML file of hyper-parameters.")] = None,
     epochs: Annotated[int, typer.Option(help="First round of epochs.")] = 150,
     extend_epochs: Annotated[int, typer.Option(help="Extra epochs when still improving at the end.")] = 150,
+    early_stopping: Annotated[int, typer.Option(help="Stop after this many epochs without a better monitor.")] = 20,
     batch_size: int | None = None,
     lr: float | None = None,
     train_stride: Annotated[int, typer.Option(help="Use every n-th train/validation window.")] = 1,
     resample_train: Annotated[
         bool, typer.Option(help="Draw the strided training windows from a fresh random phase each epoch.")
     ] = False,
+    monitor: Annotated[
+        str, typer.Option(help="Validation metric that keeps the weights and stops early: val_loss or val_accuracy.")
+    ] = "val_loss",
     seed: Annotated[int, typer.Option(help="Seed of initialisation and shuffling.")] = 0,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
@@ -263,9 +267,11 @@ def train_command(
         params=hyper,
         epochs=epochs,
         extend_epochs=extend_epochs,
+        early_stopping=early_stopping,
         seed=seed,
         train_stride=train_stride,
         resample_train=resample_train,
+        monitor=monitor,
         threads=threads,
         device=device,
         **training_keys,
@@ -377,6 +383,10 @@ def reproduce_command(
     resample_train: Annotated[
         bool, typer.Option(help="Deep models tune and train on windows from a fresh random phase each epoch.")
     ] = False,
+    monitor: Annotated[
+        str | None,
+        typer.Option(help="Validation metric the final training keeps its weights on (default: the budget's)."),
+    ] = None,
     protocol: Annotated[str, typer.Option(help="Comma-separated protocols: paper, runs.")] = "paper",
     seeds: Annotated[int, typer.Option(help="Training seeds per cell (mean ± std).")] = 1,
     models: Annotated[str | None, typer.Option(help="Comma-separated models (default: the four deep ones).")] = None,
@@ -402,9 +412,13 @@ def reproduce_command(
     from surfclass.reproduce import DEEP_MODELS, ReproduceConfig, Reproduction, get_budget, write_report
 
     chosen_budget = get_budget(budget)
+    if resample_train:
+        chosen_budget = replace(chosen_budget, resample_train=True)
+    if monitor is not None:
+        chosen_budget = replace(chosen_budget, monitor=monitor)
     config = ReproduceConfig(
         dataset=dataset,
-        budget=replace(chosen_budget, resample_train=True) if resample_train else chosen_budget,
+        budget=chosen_budget,
         protocols=split_list(protocol) or (),
         seeds=seeds,
         models=(split_list(models) or DEEP_MODELS) + (BASELINES if baselines else ()),

@@ -83,6 +83,33 @@ def test_budget_keys_stay_and_a_resampling_budget_passes_it_on(workdir):
     assert plain.pending() == 0 and plain.cell_records() == [baseline]
 
 
+def test_a_monitoring_budget_shares_the_tuning_and_trains_anew(finished, workdir, tmp_path):
+    reproduction, _ = finished
+    monitoring = replace(TINY, monitor="val_accuracy")
+    assert monitoring.key != TINY.key and monitoring.for_tuning() == TINY
+    config = replace(
+        finished_config(), budget=monitoring, protocols=("paper",), models=("cnn",), feature_sets=("set_1",)
+    )
+    again = Reproduction(config, workdir)
+    assert again.pending() == 1  # the window length is found; only the cell is computed
+    (record,) = reproduce(config, workdir).cell_records()
+    (plain,) = [
+        r
+        for r in reproduction.cell_records()
+        if (r["protocol"], r["model"], r["features"]) == ("paper", "cnn", "set_1")
+    ]
+    assert record["tuning"]["study"] == plain["tuning"]["study"] and record["params"] == plain["params"]
+    for run in record["runs"]:
+        metrics = json.loads((workdir / run["run"] / "bundle.json").read_text())["metrics"]
+        assert metrics["training"]["monitor"] == "val_accuracy"
+        assert run["run"] not in {r["run"] for r in plain["runs"]}
+    header = write_report(again, tmp_path)["md"].read_text()
+    assert "early stop 3 on the validation accuracy (the weights of its best epoch)" in header
+    imported = Reproduction(config, fresh_workdir(workdir, tmp_path))
+    assert imported.import_table(write_report(reproduction, tmp_path / "plain")["json"]) == (8, 0)  # stage 1 only
+    assert imported.pending() == 1
+
+
 def budget_file(folder, text, name="budget.yaml"):
     path = folder / name
     path.write_text(text)
@@ -110,6 +137,7 @@ def test_a_budget_file_starts_from_a_named_budget_or_gives_every_field(tmp_path)
         ("name: x\nbase: fast\nparams_trials: 0\n", "params_trials must be > 0"),
         ("name: x\nbase: fast\nstride_seconds: -1\n", "stride_seconds must be ≥ 0"),
         ("name: x\nbase: fast\nresample_train: 1\n", "resample_train must be true or false, not 1"),
+        ("name: x\nbase: fast\nmonitor: accuracy\n", "monitor must be one of val_loss, val_accuracy, not 'accuracy'"),
         ("- 1\n", "a budget file holds a mapping of budget fields to values"),
         ("name: [\n", "cannot read budget file"),
     ],

@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ from surfclass.inference import WEIGHTS_FILE
 from surfclass.splits import SplitConfig
 from surfclass.training import TrainConfig, train
 from surfclass.training.data import window_data
-from surfclass.training.fit import extended_limit, stops_early
+from surfclass.training.fit import FitState, extended_limit, improves, stops_early
 from tests.datasets.borealtc_fixtures import write_borealtc_fixture
 
 
@@ -71,6 +72,41 @@ def test_kept_weights_are_the_best_on_validation(fixture_workdir):
         assert (result.path / name).is_file(), name
     assert not list(result.path.glob("checkpoint*"))
     assert train(config, workdir=fixture_workdir, progress=False).status == "complete"
+
+
+def test_selection_on_validation_accuracy(fixture_workdir):
+    config = TrainConfig(
+        dataset="borealtc",
+        model="cnn",
+        features="set_1",
+        epochs=6,
+        extend_epochs=0,
+        split=SplitConfig(chunk_seconds=5.0),
+        seed=1,
+        monitor="val_accuracy",
+    )
+    assert config.run_name() != replace(config, monitor="val_loss").run_name()
+    result = train(config, workdir=fixture_workdir, progress=False)
+    rows = [line.split(",") for line in (result.path / "history.csv").read_text().splitlines()[1:]]
+    scores = [(float(r[3]), -float(r[2])) for r in rows]  # accuracy, then the lower loss
+    training = result.metrics["training"]
+    assert training["monitor"] == "val_accuracy"
+    assert training["best_epoch"] == scores.index(max(scores)) + 1
+    assert result.metrics["val"]["accuracy"] == pytest.approx(max(scores)[0])
+    assert training["best_val_accuracy"] == pytest.approx(max(scores)[0])
+
+
+def test_improves_by_monitor():
+    state = FitState(max_epochs=5, best_state={}, best_loss=0.5, best_epoch=1)
+    state.history.append({"val_loss": 0.5, "val_accuracy": 0.8})
+    worse_loss_better_accuracy = {"val_loss": 0.7, "val_accuracy": 0.85}
+    assert not improves("val_loss", worse_loss_better_accuracy, state)
+    assert improves("val_accuracy", worse_loss_better_accuracy, state)
+    assert improves("val_accuracy", {"val_loss": 0.4, "val_accuracy": 0.8}, state)  # a tie: the lower loss wins
+    assert not improves("val_accuracy", {"val_loss": 0.6, "val_accuracy": 0.8}, state)
+    assert improves("val_loss", {"val_loss": 9.0, "val_accuracy": 0.0}, FitState(max_epochs=5))  # the first epoch
+    with pytest.raises(ConfigError, match="monitor must be one of val_loss, val_accuracy, got 'accuracy'"):
+        TrainConfig(dataset="d", model="cnn", features="f", monitor="accuracy")
 
 
 def test_epoch_rules():

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import MISSING, asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
 from surfclass.errors import ConfigError
 from surfclass.io import read_mapping, sha256_json
+from surfclass.training.config import MONITORS
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,8 @@ class Budget:
     batch_size: int = 256
     #: draw the strided training windows from a fresh random phase at each epoch (tuning and training)
     resample_train: bool = False
+    #: the validation metric the final training selects its weights and stops on (tuning always uses the loss)
+    monitor: str = "val_loss"
 
     def stride(self, rate: float) -> int:
         """Rows between consecutive training windows on a view sampled at `rate` Hz."""
@@ -46,11 +49,22 @@ class Budget:
     def key(self) -> str:
         """Name plus a hash of the numbers: records of an edited budget are never mixed with the old ones.
 
-        `resample_train` enters the hash only when set, so budgets from before that option keep their keys."""
+        `resample_train` and `monitor` enter the hash only when not at their defaults, so budgets from
+        before those options keep their keys."""
         numbers = self.to_dict()
         if not self.resample_train:
             del numbers["resample_train"]
+        if self.monitor == "val_loss":
+            del numbers["monitor"]
         return f"{self.name}-{sha256_json(numbers)[:8]}"
+
+    def for_tuning(self) -> Budget:
+        """The budget whose studies and window lengths this one shares: the same but for `monitor`."""
+        return replace(self, monitor="val_loss")
+
+    def for_baselines(self) -> Budget:
+        """The budget whose baseline cells this one shares: baselines neither resample nor monitor."""
+        return replace(self, resample_train=False, monitor="val_loss")
 
 
 BUDGETS: dict[str, Budget] = {
@@ -106,6 +120,8 @@ def read_budget(path: Path) -> Budget:
             raise ConfigError(f"{path}: {field_name} must be a number of seconds, not {value!r}")
         if kind == "bool" and not isinstance(value, bool):
             raise ConfigError(f"{path}: {field_name} must be true or false, not {value!r}")
+        if field_name == "monitor" and value not in MONITORS:
+            raise ConfigError(f"{path}: monitor must be one of {', '.join(MONITORS)}, not {value!r}")
         if kind in ("int", "float") and (value < 0 or (value == 0 and field_name not in MAY_BE_ZERO)):
             raise ConfigError(f"{path}: {field_name} must be {'≥ 0' if field_name in MAY_BE_ZERO else '> 0'}")
     return Budget(**{**raw, "stride_seconds": float(raw["stride_seconds"])})

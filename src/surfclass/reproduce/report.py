@@ -32,6 +32,12 @@ PROTOCOL_TEXT = {
     "paper": "paper chunk split ({chunk:g}-s chunks of each run, stratified 80/20 train/test, split seed {seed})",
     "runs": "run-level split (whole runs to train/validation/test, stratified, split seed {seed}; no run shared)",
 }
+#: how the header names the metric that keeps a run's weights and stops it early
+MONITOR_TEXT = {
+    "val_loss": "loss (the weights of its lowest epoch)",
+    "val_accuracy": "accuracy (the weights of its best epoch)",
+}
+
 CSV_FIELDS = [
     "protocol", "features", "model", "accuracy_mean", "accuracy_std", "seeds", "paper_accuracy",
     "beats_authors_best", "val_accuracy_mean", "macro_f1_mean", "seq_len", "seq_seconds", "lr",
@@ -246,7 +252,8 @@ def markdown(
         f"- Budget `{budget['name']}`: stage 1 (window length) {budget['seq_len_trials']} trials ×"
         f" {budget['seq_len_epochs']} epochs, stage 2 (hyper-parameters + lr) {budget['params_trials']} trials ×"
         f" {budget['params_epochs']} epochs per set (TPE, Hyperband, proxy split); training {budget['epochs']}"
-        f" (+{budget['extend_epochs']}) epochs, early stop {budget['early_stopping']}, batch {budget['batch_size']};"
+        f" (+{budget['extend_epochs']}) epochs, early stop {budget['early_stopping']} on the validation"
+        f" {MONITOR_TEXT[budget.get('monitor', 'val_loss')]}, batch {budget['batch_size']};"
         f" one training window every {budget['stride_seconds']:g} s ({strides}); test uses every window.",
         f"- Seeds: {meta['seeds']} training seed(s) per cell (0..{meta['seeds'] - 1}); tuning seed 0;"
         f" split seed {meta['split_seed']}.",

@@ -4,7 +4,8 @@ For each protocol, stage 1 tunes the window length of each deep model on the rep
 feature set of each view; stage 2 tunes the model's hyper-parameters and learning rate per feature
 set with that length fixed; the final model is then trained with `seeds` seeds and evaluated once
 on the test windows. Classical baselines skip both stages. Every finished step leaves a JSON
-record under `<workdir>/reproduce/<dataset>/<budget key>/<protocol>/`; a record that exists is not
+record under `<workdir>/reproduce/<dataset>/<budget key>/<protocol>/`, the tuning steps under the key of
+the budget without its training monitor (`Budget.for_tuning`); a record that exists is not
 computed again, so a killed reproduction continues where it stopped. The steps form independent
 chains, one per protocol, model and view: `workers` processes compute different chains at once.
 """
@@ -151,20 +152,22 @@ class Reproduction:
         self.reference = reference_for(config.dataset)
         self.plan = make_plan(config, self.prepared, self.reference)
         self.folder = reproduce_dir(workdir, config.dataset, config.budget)
-        # the baselines never resample their training windows: budgets that differ in that alone share their cells
-        self.baseline_folder = reproduce_dir(workdir, config.dataset, replace(config.budget, resample_train=False))
+        # budgets that differ in the training's monitor alone share their studies and window lengths
+        self.tuning_folder = reproduce_dir(workdir, config.dataset, config.budget.for_tuning())
+        # the baselines neither resample nor monitor: budgets that differ in those alone share their cells
+        self.baseline_folder = reproduce_dir(workdir, config.dataset, config.budget.for_baselines())
         self.on_step = on_step or (lambda _label, _record: None)
 
     # -- layout ---------------------------------------------------------------------------------
     def stage1_path(self, protocol: str, model: str, view: str) -> Path:
-        return self.folder / protocol / "seq_len" / f"{model}-{view}.json"
+        return self.tuning_folder / protocol / "seq_len" / f"{model}-{view}.json"
 
     def cell_path(self, protocol: str, model: str, features: str) -> Path:
         folder = self.folder if is_deep(model) else self.baseline_folder
         return folder / protocol / "cells" / f"{model}-{features}.json"
 
     def storage(self, protocol: str) -> str:
-        path = self.folder / protocol / "studies.db"
+        path = self.tuning_folder / protocol / "studies.db"
         path.parent.mkdir(parents=True, exist_ok=True)
         return f"sqlite:///{path.resolve()}"
 
@@ -267,14 +270,15 @@ class Reproduction:
         return records
 
     def stage1_records(self) -> list[dict[str, Any]]:
-        paths = sorted(self.folder.glob("*/seq_len/*.json"))
+        paths = sorted(self.tuning_folder.glob("*/seq_len/*.json"))
         return [read_record(p, "seq_len") for p in paths]
 
     def import_table(self, path: str | Path) -> tuple[int, int]:
         """Take the finished steps of a reproduction's `table.json` into this work directory.
 
-        The table must come from the same prepared data (fingerprint), split and budget; a table of the
-        same budget with or without `resample_train` gives only its baseline cells, which both share.
+        The table must come from the same prepared data (fingerprint), split and budget. A table of a budget
+        that differs in `monitor` alone gives its window lengths and baseline cells; one that differs in
+        `resample_train` gives its baseline cells only: those are what the two budgets share.
         A record already here is kept. Returns how many records were written and how many were here.
         """
         path = Path(path)
@@ -304,7 +308,7 @@ class Reproduction:
         except TypeError as error:
             raise DataError(f"the table's budget is not a budget ({error})", file=path) from None
         same_budget = budget == config.budget
-        if not same_budget and replace(budget, resample_train=False) != replace(config.budget, resample_train=False):
+        if budget.for_baselines() != config.budget.for_baselines():
             raise ConfigError(
                 f"{path} was computed under the {budget.key} budget; this reproduction uses {config.budget.key}"
             )
@@ -314,7 +318,7 @@ class Reproduction:
                 for r in table["records"]
                 if same_budget or not is_deep(r["model"])
             ]
-            if same_budget:
+            if budget.for_tuning() == config.budget.for_tuning():
                 steps += [(self.stage1_path(r["protocol"], r["model"], r["view"]), r) for r in table["stage1"]]
         except KeyError as error:
             raise DataError(f"a step record of the table lacks {error}", file=path) from None
@@ -346,7 +350,7 @@ class Reproduction:
             train_stride=budget.stride(self.prepared.view(view).rate),
             resample_train=budget.resample_train,
             threads=self.config.threads,
-            tag=budget.key,
+            tag=budget.for_tuning().key,
         )
 
     def run_study(self, tune_config: TuneConfig, protocol: str) -> dict[str, Any]:
@@ -406,6 +410,7 @@ class Reproduction:
                 extend_epochs=budget.extend_epochs,
                 early_stopping=budget.early_stopping,
                 improving_window=budget.improving_window,
+                monitor=budget.monitor,
                 seed=seed,
                 threads=self.config.threads,
             )

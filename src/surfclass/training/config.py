@@ -11,6 +11,9 @@ from surfclass.io import sha256_json
 from surfclass.models import default_params
 from surfclass.splits import SplitConfig
 
+#: validation metrics a run may select its weights on
+MONITORS = ("val_loss", "val_accuracy")
+
 #: AdamW weight decay by model when not given (the paper's code defaults)
 DEFAULT_WEIGHT_DECAY = {"rnn": 1e-4, "cnn": 1e-4, "transformer": 1e-2, "mamba": 1e-2}
 
@@ -35,10 +38,12 @@ class TrainConfig:
     #: first round of epochs; when validation still improves at its end, `extend_epochs` more follow once
     epochs: int = 150
     extend_epochs: int = 150
-    #: "still improving" = the best validation loss fell within the last this many epochs
+    #: "still improving" = the best monitored metric fell within the last this many epochs
     improving_window: int = 10
-    #: stop after this many epochs without a better validation loss
+    #: stop after this many epochs without a better monitored metric
     early_stopping: int = 20
+    #: the validation metric that keeps the weights and drives early stopping, extension and the plateau schedule
+    monitor: str = "val_loss"
     plateau_factor: float = 0.5
     plateau_patience: int = 5
     min_lr: float = 1e-5
@@ -54,6 +59,8 @@ class TrainConfig:
             raise ConfigError(f"extend_epochs must be >= 0, got {self.extend_epochs}")
         if not self.lr > 0:
             raise ConfigError(f"lr must be > 0, got {self.lr}")
+        if self.monitor not in MONITORS:
+            raise ConfigError(f"monitor must be one of {', '.join(MONITORS)}, got {self.monitor!r}")
         if self.device not in ("auto", "cpu", "cuda"):
             raise ConfigError(f"device must be auto, cpu or cuda, got {self.device!r}")
 
@@ -80,10 +87,13 @@ class TrainConfig:
         """Directory name: readable fields plus a hash of everything that changes the result.
 
         The hash covers the resolved parameters and weight decay, so a changed default makes a new run;
-        `resample_train` enters it only when set, so runs from before that option keep their names."""
+        `resample_train` and `monitor` enter it only when not at their defaults, so runs from before those
+        options keep their names."""
         identity = {k: v for k, v in self.to_dict().items() if k not in ("threads", "device")}
         if not self.resample_train:
             del identity["resample_train"]
+        if self.monitor == "val_loss":
+            del identity["monitor"]
         identity.update(params=self.resolved_params(), weight_decay=self.resolved_weight_decay)
         protocol = self.split.protocol
         return f"{self.model}-{self.features}-{protocol}-s{self.seed}-{sha256_json(identity)[:8]}"

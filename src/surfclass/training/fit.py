@@ -1,5 +1,5 @@
-"""The epoch loop shared by training and tuning: AdamW, plateau schedule on validation loss,
-early stopping, the paper's one-time extension, and the best-on-validation weights."""
+"""The epoch loop shared by training and tuning: AdamW, plateau schedule, early stopping, the paper's
+one-time extension, and the best-on-validation weights, all on one monitored validation metric."""
 
 from __future__ import annotations
 
@@ -68,7 +68,7 @@ def run_epoch(
 
 def extended_limit(config: TrainConfig, epoch: int, max_epochs: int, best_epoch: int) -> int:
     """The epoch limit after `epoch`: one extension by `extend_epochs` when the first round ends while the
-    validation loss is still improving (its best fell within the last `improving_window` epochs)."""
+    monitored metric is still improving (its best fell within the last `improving_window` epochs)."""
     first_round_ends = epoch == max_epochs == config.epochs and config.extend_epochs > 0
     if first_round_ends and epoch - best_epoch < config.improving_window:
         return max_epochs + config.extend_epochs
@@ -76,7 +76,7 @@ def extended_limit(config: TrainConfig, epoch: int, max_epochs: int, best_epoch:
 
 
 def stops_early(config: TrainConfig, epoch: int, best_epoch: int) -> bool:
-    """Early stopping: `early_stopping` epochs without a better validation loss."""
+    """Early stopping: `early_stopping` epochs without a better monitored validation metric."""
     return epoch - best_epoch >= config.early_stopping
 
 
@@ -95,8 +95,19 @@ class FitState:
         return len(self.history)
 
 
+def improves(monitor: str, record: dict[str, Any], state: FitState) -> bool:
+    """Whether an epoch's record beats the best so far on `monitor`: a lower validation loss, or a higher
+    validation accuracy (a tie broken by the lower loss)."""
+    if state.best_state is None:
+        return True
+    if monitor == "val_loss":
+        return record["val_loss"] < state.best_loss
+    best = state.history[state.best_epoch - 1]
+    return (record["val_accuracy"], -record["val_loss"]) > (best["val_accuracy"], -best["val_loss"])
+
+
 class Fitter:
-    """A model with its AdamW optimizer and ReduceLROnPlateau schedule (on validation loss)."""
+    """A model with its AdamW optimizer and ReduceLROnPlateau schedule (on the monitored metric)."""
 
     def __init__(self, model: nn.Module, config: TrainConfig, device: torch.device) -> None:
         self.model = model.to(device)
@@ -104,7 +115,11 @@ class Fitter:
         self.device = device
         self.optimizer = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.resolved_weight_decay)
         self.scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(
-            self.optimizer, factor=config.plateau_factor, patience=config.plateau_patience, min_lr=config.min_lr
+            self.optimizer,
+            mode="min" if config.monitor == "val_loss" else "max",
+            factor=config.plateau_factor,
+            patience=config.plateau_patience,
+            min_lr=config.min_lr,
         )
 
     def epoch(self, train: Windows, val: Windows, state: FitState) -> dict[str, Any]:
@@ -120,18 +135,17 @@ class Fitter:
             seed=self.config.seed * 100_003 + number,
         )
         val_loss, val_pred = run_epoch(self.model, val, self.config.batch_size, self.device)
-        self.scheduler.step(val_loss)
-        if val_loss < state.best_loss or state.best_state is None:
-            state.best_loss, state.best_epoch = val_loss, number
-            state.best_state = {k: v.detach().clone() for k, v in self.model.state_dict().items()}
         record = {
             "epoch": number,
             "train_loss": train_loss,
             "val_loss": val_loss,
             "val_accuracy": float((val_pred == val.labels).mean()) if len(val) else math.nan,
-            "lr": self.optimizer.param_groups[0]["lr"],
-            "seconds": time.perf_counter() - began,
         }
+        self.scheduler.step(record[self.config.monitor])
+        if improves(self.config.monitor, record, state):
+            state.best_loss, state.best_epoch = val_loss, number
+            state.best_state = {k: v.detach().clone() for k, v in self.model.state_dict().items()}
+        record.update(lr=self.optimizer.param_groups[0]["lr"], seconds=time.perf_counter() - began)
         state.history.append(record)
         state.max_epochs = extended_limit(self.config, number, state.max_epochs, state.best_epoch)
         return record

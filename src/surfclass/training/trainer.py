@@ -144,7 +144,9 @@ def train(
     metrics["training"] = {
         "epochs": state.epoch,
         "best_epoch": state.best_epoch,
+        "monitor": config.monitor,
         "best_val_loss": state.best_loss,
+        "best_val_accuracy": state.history[state.best_epoch - 1]["val_accuracy"],
         "extended": state.max_epochs > config.epochs,
         "stopped_early": state.epoch < state.max_epochs,
         "seconds_this_session": time.perf_counter() - started,
