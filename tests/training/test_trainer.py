@@ -105,7 +105,7 @@ def test_improves_by_monitor():
     assert improves("val_accuracy", {"val_loss": 0.4, "val_accuracy": 0.8}, state)  # a tie: the lower loss wins
     assert not improves("val_accuracy", {"val_loss": 0.6, "val_accuracy": 0.8}, state)
     assert improves("val_loss", {"val_loss": 9.0, "val_accuracy": 0.0}, FitState(max_epochs=5))  # the first epoch
-    with pytest.raises(ConfigError, match="monitor must be one of val_loss, val_accuracy, got 'accuracy'"):
+    with pytest.raises(ConfigError, match="monitor must be one of val_loss, val_accuracy, not 'accuracy'"):
         TrainConfig(dataset="d", model="cnn", features="f", monitor="accuracy")
 
 

@@ -15,7 +15,7 @@ from typing import Any
 
 from surfclass.errors import ConfigError
 from surfclass.io import read_mapping, sha256_json
-from surfclass.training.config import MONITORS
+from surfclass.training.config import check_monitor
 
 
 @dataclass(frozen=True)
@@ -37,6 +37,9 @@ class Budget:
     resample_train: bool = False
     #: the validation metric the final training selects its weights and stops on (tuning always uses the loss)
     monitor: str = "val_loss"
+
+    def __post_init__(self) -> None:
+        check_monitor(self.monitor)
 
     def stride(self, rate: float) -> int:
         """Rows between consecutive training windows on a view sampled at `rate` Hz."""
@@ -120,8 +123,9 @@ def read_budget(path: Path) -> Budget:
             raise ConfigError(f"{path}: {field_name} must be a number of seconds, not {value!r}")
         if kind == "bool" and not isinstance(value, bool):
             raise ConfigError(f"{path}: {field_name} must be true or false, not {value!r}")
-        if field_name == "monitor" and value not in MONITORS:
-            raise ConfigError(f"{path}: monitor must be one of {', '.join(MONITORS)}, not {value!r}")
         if kind in ("int", "float") and (value < 0 or (value == 0 and field_name not in MAY_BE_ZERO)):
             raise ConfigError(f"{path}: {field_name} must be {'≥ 0' if field_name in MAY_BE_ZERO else '> 0'}")
-    return Budget(**{**raw, "stride_seconds": float(raw["stride_seconds"])})
+    try:
+        return Budget(**{**raw, "stride_seconds": float(raw["stride_seconds"])})
+    except ConfigError as error:
+        raise ConfigError(f"{path}: {error}") from None

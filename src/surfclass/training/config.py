@@ -14,6 +14,13 @@ from surfclass.splits import SplitConfig
 #: validation metrics a run may select its weights on
 MONITORS = ("val_loss", "val_accuracy")
 
+
+def check_monitor(monitor: str) -> None:
+    """A ConfigError unless `monitor` is one of `MONITORS`."""
+    if monitor not in MONITORS:
+        raise ConfigError(f"monitor must be one of {', '.join(MONITORS)}, not {monitor!r}")
+
+
 #: AdamW weight decay by model when not given (the paper's code defaults)
 DEFAULT_WEIGHT_DECAY = {"rnn": 1e-4, "cnn": 1e-4, "transformer": 1e-2, "mamba": 1e-2}
 
@@ -59,8 +66,7 @@ class TrainConfig:
             raise ConfigError(f"extend_epochs must be >= 0, got {self.extend_epochs}")
         if not self.lr > 0:
             raise ConfigError(f"lr must be > 0, got {self.lr}")
-        if self.monitor not in MONITORS:
-            raise ConfigError(f"monitor must be one of {', '.join(MONITORS)}, got {self.monitor!r}")
+        check_monitor(self.monitor)
         if self.device not in ("auto", "cpu", "cuda"):
             raise ConfigError(f"device must be auto, cpu or cuda, got {self.device!r}")
 
