@@ -52,48 +52,36 @@ def test_each_model_learns_borealtc_set_1(borealtc, real_workdir, model):
     assert history["epochs"] == 8 and history["train_windows"] > 10_000
 
 
-def test_kept_weights_are_the_best_on_validation(fixture_workdir):
+@pytest.mark.parametrize("monitor", ["val_loss", "val_accuracy"])
+def test_kept_weights_are_the_best_on_validation(fixture_workdir, monitor):
     config = TrainConfig(
         dataset="borealtc",
         model="cnn",
         features="set_1",
-        epochs=6,
+        epochs=8,
         extend_epochs=0,
         split=SplitConfig(chunk_seconds=5.0),
         seed=1,
+        monitor=monitor,
     )
     result = train(config, workdir=fixture_workdir, progress=False)
-    rows = (result.path / "history.csv").read_text().splitlines()[1:]
-    val_losses = [float(line.split(",")[2]) for line in rows]
+    rows = [line.split(",") for line in (result.path / "history.csv").read_text().splitlines()[1:]]
+    losses, accuracies = [float(r[2]) for r in rows], [float(r[3]) for r in rows]
+    by_loss = int(np.argmin(losses))
+    by_accuracy = max(range(len(rows)), key=lambda i: (accuracies[i], -losses[i]))  # a tie: the lower loss
+    assert by_loss != by_accuracy  # the two monitors keep different epochs of this run
+    best = by_loss if monitor == "val_loss" else by_accuracy
     training = result.metrics["training"]
-    assert training["best_epoch"] == int(np.argmin(val_losses)) + 1
-    assert result.metrics["val"]["loss"] == pytest.approx(min(val_losses), rel=1e-5)
+    assert training["monitor"] == monitor and training["best_epoch"] == best + 1
+    assert result.metrics["val"]["loss"] == pytest.approx(losses[best], rel=1e-5)
+    assert result.metrics["val"]["accuracy"] == pytest.approx(accuracies[best])
+    assert (
+        config.run_name() != replace(config, monitor="val_loss" if monitor != "val_loss" else "val_accuracy").run_name()
+    )
     for name in ("confusion.png", "curves.png", "metrics.json", "bundle.json", WEIGHTS_FILE, "history.csv"):
         assert (result.path / name).is_file(), name
     assert not list(result.path.glob("checkpoint*"))
     assert train(config, workdir=fixture_workdir, progress=False).status == "complete"
-
-
-def test_selection_on_validation_accuracy(fixture_workdir):
-    config = TrainConfig(
-        dataset="borealtc",
-        model="cnn",
-        features="set_1",
-        epochs=6,
-        extend_epochs=0,
-        split=SplitConfig(chunk_seconds=5.0),
-        seed=1,
-        monitor="val_accuracy",
-    )
-    assert config.run_name() != replace(config, monitor="val_loss").run_name()
-    result = train(config, workdir=fixture_workdir, progress=False)
-    rows = [line.split(",") for line in (result.path / "history.csv").read_text().splitlines()[1:]]
-    scores = [(float(r[3]), -float(r[2])) for r in rows]  # accuracy, then the lower loss
-    training = result.metrics["training"]
-    assert training["monitor"] == "val_accuracy"
-    assert training["best_epoch"] == scores.index(max(scores)) + 1
-    assert result.metrics["val"]["accuracy"] == pytest.approx(max(scores)[0])
-    assert training["best_val_accuracy"] == pytest.approx(max(scores)[0])
 
 
 def test_improves_by_monitor():
