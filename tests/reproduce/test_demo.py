@@ -49,7 +49,9 @@ def test_demo_again_computes_nothing(demo):
 
 def test_a_demo_bundle_classifies_raw_simulator_logs(demo):
     work, _ = demo
-    record = json.loads(next((work / "reproduce" / "demo").glob("*/paper/cells/cnn-energy_imu.json")).read_text())
+    record = json.loads(
+        next((work / "reproduce" / "demo").glob("*/paper-chunk5s/cells/cnn-energy_imu.json")).read_text()
+    )
     predictor = surfclass.load(work / record["runs"][0]["run"])
     prepared = PreparedDataset.open("demo", work)
     motors = pd.read_csv(work / "sources" / "demo" / "snow" / "motors_00.csv")

@@ -71,14 +71,17 @@ def test_budget_keys_stay_and_a_resampling_budget_passes_it_on(workdir):
     config = replace(finished_config(), budget=resampling, protocols=("paper",), seeds=1, models=("cnn", "gbm"))
     reproduction = reproduce(replace(config, feature_sets=("set_1",)), workdir)
     record, baseline = reproduction.cell_records()
-    assert record["tuning"]["study"].endswith(f"-params-resampled-{resampling.key}")
+    assert record["tuning"]["study"].endswith(f"-params-chunk4s-resampled-{resampling.key}")
     bundle = json.loads((workdir / record["runs"][0]["run"] / "bundle.json").read_text())
     assert bundle["train_config"]["resample_train"] is True
     assert bundle["metrics"]["training"]["train_windows"] > 0
     # the baselines never resample: their cells are shared with the budget that does not
     folder = workdir / "reproduce" / "borealtc"
-    assert reproduction.cell_path("paper", "cnn", "set_1") == folder / resampling.key / "paper/cells/cnn-set_1.json"
-    assert reproduction.cell_path("paper", "gbm", "set_1") == folder / TINY.key / "paper/cells/gbm-set_1.json"
+    assert (
+        reproduction.cell_path("paper", "cnn", "set_1")
+        == folder / resampling.key / "paper-chunk4s/cells/cnn-set_1.json"
+    )
+    assert reproduction.cell_path("paper", "gbm", "set_1") == folder / TINY.key / "paper-chunk4s/cells/gbm-set_1.json"
     plain = Reproduction(replace(config, budget=TINY, models=("gbm",), feature_sets=("set_1",)), workdir)
     assert plain.pending() == 0 and plain.cell_records() == [baseline]
 
@@ -108,6 +111,21 @@ def test_a_monitoring_budget_shares_the_tuning_and_trains_anew(finished, workdir
     imported = Reproduction(config, fresh_workdir(workdir, tmp_path))
     assert imported.import_table(write_report(reproduction, tmp_path / "plain")["json"]) == (8, 0)  # stage 1 only
     assert imported.pending() == 1
+
+
+def test_another_split_keeps_its_own_records(finished, workdir):
+    reproduction, _ = finished
+    other = Reproduction(replace(finished_config(), chunk_seconds=5.0), workdir)
+    assert reproduction.pending() == 0 and other.pending() == 16  # 8 stage-1 studies and 8 cells, none shared
+    assert other.cell_path("paper", "cnn", "set_1").parent.parent.name == "paper-chunk5s"
+    assert other.cell_path("runs", "cnn", "set_1").parent.parent.name == "runs-chunk5s"
+    seeded = Reproduction(replace(finished_config(), chunk_seconds=10.0, split_seed=7), workdir)
+    assert seeded.stage1_path("paper", "cnn", "imu").parent.parent.name == "paper-seed7"
+    assert (
+        Reproduction(replace(finished_config(), chunk_seconds=10.0), workdir)
+        .storage("paper")
+        .endswith(f"{TINY.key}/paper/studies.db")
+    )
 
 
 def budget_file(folder, text, name="budget.yaml"):
@@ -373,10 +391,12 @@ def test_a_failing_chain_leaves_the_other_chains_finished(parallel, tmp_path):
     copy = tmp_path / "work"
     shutil.copytree(reproduction.folder.parents[2], copy)  # studies and runs are found again: only cells rerun
     again = Reproduction(reproduction.config, copy)
-    for record in again.folder.glob("paper/cells/*.json"):
+    for record in again.folder.glob("paper-chunk4s/cells/*.json"):
         record.unlink()
     again.stage1_path("paper", "cnn", "imu").write_text("{}")  # a stage-1 record without its window length
-    with pytest.raises(DataError, match=r"paper/seq_len/cnn-imu.json: the step record lacks seq_len; delete it"):
+    with pytest.raises(
+        DataError, match=r"paper-chunk4s/seq_len/cnn-imu.json: the step record lacks seq_len; delete it"
+    ):
         again.run()
     done = {(r["model"], r["features"]) for r in again.cell_records()}
     assert done == {("cnn", "set_1")}

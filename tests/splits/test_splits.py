@@ -116,3 +116,11 @@ def test_bad_config_and_role():
     with pytest.raises(ConfigError, match="test_fraction must be between 0 and 1"):
         SplitConfig(test_fraction=1.5)
     assert "proxy_val" in ROLES
+
+
+def test_split_tags_name_what_differs_from_the_default():
+    assert SplitConfig().tag == "" and SplitConfig(protocol="runs").tag == ""
+    assert SplitConfig(chunk_seconds=2.0).tag == "chunk2s"
+    assert SplitConfig(chunk_seconds=2.5, seed=7).tag == "chunk2.5s-seed7"
+    other = SplitConfig(gap_seconds=1.0).tag
+    assert len(other) == 8 and other != SplitConfig(gap_seconds=2.0).tag

@@ -45,12 +45,35 @@ def test_params_stage_reports_every_epoch_and_resumes(workdir):
             assert sorted(trial.intermediate_values) == [1, 2, 3, 4]
             assert trial.value == pytest.approx(min(trial.intermediate_values.values()))
     best = json.loads(result.best_path.read_text())
-    assert best["params"] == result.best_params and best["study"] == "borealtc-cnn-set_1-paper-params"
+    assert best["params"] == result.best_params and best["study"] == "borealtc-cnn-set_1-paper-params-chunk5s"
     first = [(t.number, t.params) for t in trials]
     resumed = tune(TuneConfig(**{**config.__dict__, "trials": 6}), workdir=workdir)
     trials = trials_of(config, storage)
     assert resumed.completed + resumed.pruned == 6
     assert [(t.number, t.params) for t in trials[:4]] == first
+
+
+def test_a_study_refuses_another_search_under_its_name(tmp_path):
+    storage = f"sqlite:///{tmp_path / 'studies.db'}"
+    config = TuneConfig(dataset="borealtc", model="cnn", features="set_1", split=SPLIT, trials=4, epochs=4)
+    study = create_study(config, storage)
+    assert study.user_attrs["surfclass_identity"]["epochs"] == 4
+    assert create_study(TuneConfig(**{**config.__dict__, "trials": 9}), storage).study_name == config.study_name
+    with pytest.raises(ConfigError) as error:
+        create_study(TuneConfig(**{**config.__dict__, "epochs": 5, "train_stride": 2, "seed": 3}), storage)
+    assert (
+        f"study {config.study_name} in {storage} was created with epochs 4 (asked: 5), train_stride 1 (asked: 2)"
+        in (str(error.value))
+    )
+    legacy = optuna.create_study(study_name="borealtc-cnn-set_2-paper-params-chunk5s", storage=storage)
+    assert not legacy.user_attrs  # a study from before identities were recorded takes the first one asked
+    adopted = create_study(TuneConfig(**{**config.__dict__, "features": "set_2"}), storage)
+    assert adopted.user_attrs["surfclass_identity"]["features"] == "set_2"
+    # another split is another study: its tag is in the name
+    assert TuneConfig(dataset="d", model="cnn", features="f").study_name == "d-cnn-f-paper-params"
+    assert TuneConfig(dataset="d", model="cnn", features="f", split=SplitConfig(seed=7)).study_name == (
+        "d-cnn-f-paper-params-seed7"
+    )
 
 
 def test_seq_len_stage_searches_around_the_default(workdir):
@@ -146,13 +169,13 @@ def test_grace_period_must_outlast_the_heartbeat():
         TuneConfig(dataset="d", model="cnn", features="f", heartbeat_interval=30, grace_period=30)
 
 
-def test_train_reads_a_tuning_result(workdir):
+def test_train_reads_a_tuning_result(workdir, tmp_path):
     from typer.testing import CliRunner
 
     from surfclass.cli import app
 
     config = TuneConfig(dataset="borealtc", model="cnn", features="set_1", split=SPLIT, trials=2, epochs=3)
-    result = tune(config, workdir=workdir)
+    result = tune(config, workdir=workdir, storage=f"sqlite:///{tmp_path / 'studies.db'}")
     args = [
         "train",
         "borealtc",

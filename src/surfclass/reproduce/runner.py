@@ -4,8 +4,9 @@ For each protocol, stage 1 tunes the window length of each deep model on the rep
 feature set of each view; stage 2 tunes the model's hyper-parameters and learning rate per feature
 set with that length fixed; the final model is then trained with `seeds` seeds and evaluated once
 on the test windows. Classical baselines skip both stages. Every finished step leaves a JSON
-record under `<workdir>/reproduce/<dataset>/<budget key>/<protocol>/`, the tuning steps under the key of
-the budget without its training monitor (`Budget.for_tuning`); a record that exists is not
+record under `<workdir>/reproduce/<dataset>/<budget key>/<protocol>/` (`<protocol>-<split tag>/` for a
+split other than the default, e.g. `paper-chunk2s`), the tuning steps under the key of the budget
+without its training monitor (`Budget.for_tuning`); a record that exists is not
 computed again, so a killed reproduction continues where it stopped. The steps form independent
 chains, one per protocol, model and view: `workers` processes compute different chains at once.
 """
@@ -159,15 +160,20 @@ class Reproduction:
         self.on_step = on_step or (lambda _label, _record: None)
 
     # -- layout ---------------------------------------------------------------------------------
+    def protocol_folder(self, folder: Path, protocol: str) -> Path:
+        """The records of a protocol; a split other than its default (chunk length, seed) has its own."""
+        tag = self.config.split(protocol).tag
+        return folder / (f"{protocol}-{tag}" if tag else protocol)
+
     def stage1_path(self, protocol: str, model: str, view: str) -> Path:
-        return self.tuning_folder / protocol / "seq_len" / f"{model}-{view}.json"
+        return self.protocol_folder(self.tuning_folder, protocol) / "seq_len" / f"{model}-{view}.json"
 
     def cell_path(self, protocol: str, model: str, features: str) -> Path:
         folder = self.folder if is_deep(model) else self.baseline_folder
-        return folder / protocol / "cells" / f"{model}-{features}.json"
+        return self.protocol_folder(folder, protocol) / "cells" / f"{model}-{features}.json"
 
     def storage(self, protocol: str) -> str:
-        path = self.tuning_folder / protocol / "studies.db"
+        path = self.protocol_folder(self.tuning_folder, protocol) / "studies.db"
         path.parent.mkdir(parents=True, exist_ok=True)
         return f"sqlite:///{path.resolve()}"
 
@@ -270,8 +276,8 @@ class Reproduction:
         return records
 
     def stage1_records(self) -> list[dict[str, Any]]:
-        paths = sorted(self.tuning_folder.glob("*/seq_len/*.json"))
-        return [read_record(p, "seq_len") for p in paths]
+        folders = [self.protocol_folder(self.tuning_folder, protocol) / "seq_len" for protocol in PROTOCOLS]
+        return [read_record(p, "seq_len") for folder in folders for p in sorted(folder.glob("*.json"))]
 
     def import_table(self, path: str | Path) -> tuple[int, int]:
         """Take the finished steps of a reproduction's `table.json` into this work directory.

@@ -15,7 +15,7 @@ another subset, so data of different subsets is at least that far apart in time.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +56,20 @@ class SplitConfig:
             raise ConfigError(f"proxy_fraction must be in (0, 1], got {self.proxy_fraction}")
         if self.gap_seconds < 0:
             raise ConfigError(f"gap_seconds must be >= 0, got {self.gap_seconds}")
+
+    @property
+    def tag(self) -> str:
+        """'' for the default split of the protocol, else a short name of how it differs (e.g. `chunk2s`,
+        `seed7`, plus a hash when other fields differ): what keeps studies and records of splits apart."""
+        default = SplitConfig(protocol=self.protocol)
+        parts = []
+        if self.chunk_seconds != default.chunk_seconds:
+            parts.append(f"chunk{self.chunk_seconds:g}s")
+        if self.seed != default.seed:
+            parts.append(f"seed{self.seed}")
+        if replace(self, chunk_seconds=default.chunk_seconds, seed=default.seed) != default:
+            parts.append(sha256_json(asdict(self))[:8])
+        return "-".join(parts)
 
 
 @dataclass

@@ -17,6 +17,7 @@ live workers count towards the budget, so a study ends with exactly `trials` fin
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import os
 import socket
@@ -86,9 +87,18 @@ class TuneConfig:
 
     @property
     def study_name(self) -> str:
+        """Dataset, model, set, protocol and stage; a split other than the protocol's default adds its tag."""
         name = f"{self.dataset}-{self.model}-{self.features}-{self.split.protocol}-{self.stage}"
+        name += f"-{self.split.tag}" if self.split.tag else ""
         name += "-resampled" if self.resample_train else ""
         return f"{name}-{self.tag}" if self.tag else name
+
+    def identity(self) -> dict[str, Any]:
+        """What a study's trials are trained and scored on: a study continued under another identity would
+        mix two searches. `trials` may grow (more trials continue the search) and `seed` may differ (each
+        machine of a shared study samples with its own)."""
+        kept = ("dataset", "model", "features", "stage", "split", "seq_len", "epochs", "batch_size", "train_stride")
+        return {name: value for name, value in asdict(self).items() if name in kept or name == "resample_train"}
 
 
 @dataclass
@@ -226,9 +236,16 @@ def finished_trial_seconds(study: optuna.Study) -> float:
     return sum((t.datetime_complete - t.datetime_start).total_seconds() for t in trials)
 
 
+#: the study attribute holding the `TuneConfig.identity` it was created with
+IDENTITY_ATTR = "surfclass_identity"
+
+
 def create_study(config: TuneConfig, storage: str, worker: int = 0) -> optuna.Study:
-    """Open (or create) the study; each worker samples with its own seed so workers do not repeat points."""
-    return optuna.create_study(
+    """Open (or create) the study; each worker samples with its own seed so workers do not repeat points.
+
+    A new study records the config's identity; an existing one must have been created with the same
+    (a ConfigError names what differs). A study from before identities were recorded takes this one."""
+    study = optuna.create_study(
         study_name=config.study_name,
         storage=open_storage(storage, config.heartbeat_interval, config.grace_period),
         direction="minimize",
@@ -236,6 +253,21 @@ def create_study(config: TuneConfig, storage: str, worker: int = 0) -> optuna.St
         pruner=optuna.pruners.HyperbandPruner(min_resource=3, max_resource=config.epochs),
         load_if_exists=True,
     )
+    identity = json.loads(json.dumps(config.identity()))  # as stored: tuples become lists
+    recorded = study.user_attrs.get(IDENTITY_ATTR)
+    if recorded is None:
+        study.set_user_attr(IDENTITY_ATTR, identity)
+    elif recorded != identity:
+        differ = ", ".join(
+            f"{key} {recorded.get(key)!r} (asked: {identity.get(key)!r})"
+            for key in sorted(set(recorded) | set(identity))
+            if recorded.get(key) != identity.get(key)
+        )
+        raise ConfigError(
+            f"study {config.study_name} in {storage} was created with {differ}; give another --storage, "
+            f"or delete the study to start it again"
+        )
+    return study
 
 
 def run_worker(config: TuneConfig, storage: str, workdir: str | Path | None, worker: int = 0) -> None:
