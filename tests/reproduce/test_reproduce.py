@@ -106,6 +106,7 @@ def test_a_monitoring_budget_shares_the_tuning_and_trains_anew(finished, workdir
         metrics = json.loads((workdir / run["run"] / "bundle.json").read_text())["metrics"]
         assert metrics["training"]["monitor"] == "val_accuracy"
         assert run["run"] not in {r["run"] for r in plain["runs"]}
+    assert {(r["model"], r["view"]) for r in again.stage1_records()} == {("cnn", "pro")}  # the table's own only
     header = write_report(again, tmp_path)["md"].read_text()
     assert "early stop 3 on the validation accuracy (the weights of its best epoch)" in header
     imported = Reproduction(config, fresh_workdir(workdir, tmp_path))

@@ -276,8 +276,14 @@ class Reproduction:
         return records
 
     def stage1_records(self) -> list[dict[str, Any]]:
-        folders = [self.protocol_folder(self.tuning_folder, protocol) / "seq_len" for protocol in PROTOCOLS]
-        return [read_record(p, "seq_len") for folder in folders for p in sorted(folder.glob("*.json"))]
+        """The stage-1 records of the table's deep models and views, of every protocol found."""
+        records = []
+        for protocol in PROTOCOLS:
+            for path in sorted((self.protocol_folder(self.tuning_folder, protocol) / "seq_len").glob("*.json")):
+                record = read_record(path, "seq_len")
+                if record.get("model") in self.plan.models and record.get("view") in self.plan.representative:
+                    records.append(record)
+        return records
 
     def import_table(self, path: str | Path) -> tuple[int, int]:
         """Take the finished steps of a reproduction's `table.json` into this work directory.
