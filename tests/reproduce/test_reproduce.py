@@ -271,6 +271,15 @@ def test_report_tables_agree_with_the_records(finished, tmp_path):
     assert f"- Steps computed at: commit `{here['commit']}` on {here['machine']} (16)." in table
 
 
+def test_steps_keep_the_commit_their_process_started_with(workdir, tmp_path, monkeypatch):
+    config = replace(finished_config(), protocols=("paper",), seeds=1, models=("gbm",), feature_sets=("set_1",))
+    reproduction = Reproduction(config, fresh_workdir(workdir, tmp_path))
+    started_with = reproduction.provenance
+    monkeypatch.setattr("surfclass.reproduce.runner.stamp", lambda: {"commit": "moved-on", "machine": "m"})
+    (record,) = reproduction.run()
+    assert (record["commit"], record["machine"]) == (started_with["commit"], started_with["machine"])
+
+
 def test_steps_without_a_recorded_commit_are_counted_apart():
     old = [cell("set_1", "cnn", [0.9]), cell("set_2", "cnn", [0.8])]
     new = [{**cell("set_3", "cnn", [0.7]), "commit": "abc", "machine": "m"}]

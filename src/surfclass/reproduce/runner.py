@@ -158,6 +158,8 @@ class Reproduction:
         # the baselines neither resample nor monitor: budgets that differ in those alone share their cells
         self.baseline_folder = reproduce_dir(workdir, config.dataset, config.budget.for_baselines())
         self.on_step = on_step or (lambda _label, _record: None)
+        # the commit of the code this process loaded: the checkout may move on while the steps compute
+        self.provenance = stamp()
 
     # -- layout ---------------------------------------------------------------------------------
     def protocol_folder(self, folder: Path, protocol: str) -> Path:
@@ -210,7 +212,7 @@ class Reproduction:
             record = compute()
             # wall time of this computation (a step resumed after a kill counts its last session only)
             record["wall_seconds"] = time.perf_counter() - started
-            record.update(stamp())
+            record.update(self.provenance)
             write_json_atomic(path, record)
             self.on_step(label, record)
         return self.cell_records()
