@@ -15,7 +15,7 @@ from typing import Any
 
 from surfclass.errors import ConfigError
 from surfclass.io import read_mapping, sha256_json
-from surfclass.training.config import check_monitor
+from surfclass.training.config import DEFAULT_MONITOR, check_monitor
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class Budget:
     #: draw the strided training windows from a fresh random phase at each epoch (tuning and training)
     resample_train: bool = False
     #: the validation metric the final training selects its weights and stops on (tuning always uses the loss)
-    monitor: str = "val_loss"
+    monitor: str = DEFAULT_MONITOR
 
     def __post_init__(self) -> None:
         check_monitor(self.monitor)
@@ -57,17 +57,17 @@ class Budget:
         numbers = self.to_dict()
         if not self.resample_train:
             del numbers["resample_train"]
-        if self.monitor == "val_loss":
+        if self.monitor == DEFAULT_MONITOR:
             del numbers["monitor"]
         return f"{self.name}-{sha256_json(numbers)[:8]}"
 
     def for_tuning(self) -> Budget:
         """The budget whose studies and window lengths this one shares: the same but for `monitor`."""
-        return replace(self, monitor="val_loss")
+        return replace(self, monitor=DEFAULT_MONITOR)
 
     def for_baselines(self) -> Budget:
         """The budget whose baseline cells this one shares: baselines neither resample nor monitor."""
-        return replace(self, resample_train=False, monitor="val_loss")
+        return replace(self, resample_train=False, monitor=DEFAULT_MONITOR)
 
 
 BUDGETS: dict[str, Budget] = {

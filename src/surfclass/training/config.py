@@ -13,6 +13,8 @@ from surfclass.splits import SplitConfig
 
 #: validation metrics a run may select its weights on
 MONITORS = ("val_loss", "val_accuracy")
+#: the monitor of runs, budgets and studies unless told otherwise
+DEFAULT_MONITOR = MONITORS[0]
 
 
 def check_monitor(monitor: str) -> None:
@@ -50,7 +52,7 @@ class TrainConfig:
     #: stop after this many epochs without a better monitored metric
     early_stopping: int = 20
     #: the validation metric that keeps the weights and drives early stopping, extension and the plateau schedule
-    monitor: str = "val_loss"
+    monitor: str = DEFAULT_MONITOR
     plateau_factor: float = 0.5
     plateau_patience: int = 5
     min_lr: float = 1e-5
@@ -98,7 +100,7 @@ class TrainConfig:
         identity = {k: v for k, v in self.to_dict().items() if k not in ("threads", "device")}
         if not self.resample_train:
             del identity["resample_train"]
-        if self.monitor == "val_loss":
+        if self.monitor == DEFAULT_MONITOR:
             del identity["monitor"]
         identity.update(params=self.resolved_params(), weight_decay=self.resolved_weight_decay)
         protocol = self.split.protocol
