@@ -39,6 +39,9 @@ FeaturesOption = Annotated[str, typer.Option(help="Feature set (see `surfclass i
 ProtocolOption = Annotated[str, typer.Option(help=f"Split protocol: {', '.join(PROTOCOLS)}.")]
 ChunkSecondsOption = Annotated[float, typer.Option(help="Chunk duration of the paper protocol (s).")]
 SplitSeedOption = Annotated[int, typer.Option(help="Seed of the split.")]
+GradClipOption = Annotated[
+    float | None, typer.Option(help="Rescale each step's gradients to at most this L2 norm (default: no clipping).")
+]
 WorkdirOption = Annotated[
     Path | None, typer.Option(help="Work directory (default: $SURFCLASS_WORKDIR or ./surfclass-work).")
 ]
@@ -235,6 +238,7 @@ def train_command(
     monitor: Annotated[
         str, typer.Option(help="Validation metric that keeps the weights and stops early: val_loss or val_accuracy.")
     ] = "val_loss",
+    grad_clip: GradClipOption = None,
     seed: Annotated[int, typer.Option(help="Seed of initialisation and shuffling.")] = 0,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
@@ -272,6 +276,7 @@ def train_command(
         train_stride=train_stride,
         resample_train=resample_train,
         monitor=monitor,
+        grad_clip=grad_clip,
         threads=threads,
         device=device,
         **training_keys,
@@ -307,6 +312,7 @@ def tune_command(
     resample_train: Annotated[
         bool, typer.Option(help="Draw the strided proxy-train windows from a fresh random phase each epoch.")
     ] = False,
+    grad_clip: GradClipOption = None,
     seed: int = 0,
     storage: Annotated[str | None, typer.Option(help="Optuna storage URL, or journal:FILE.")] = None,
     jobs: Annotated[int, typer.Option(help="Worker processes on the study.")] = 1,
@@ -329,6 +335,7 @@ def tune_command(
         batch_size=batch_size,
         train_stride=train_stride,
         resample_train=resample_train,
+        grad_clip=grad_clip,
         seed=seed,
         threads=threads,
     )
@@ -387,6 +394,10 @@ def reproduce_command(
         str | None,
         typer.Option(help="Validation metric the final training keeps its weights on (default: the budget's)."),
     ] = None,
+    grad_clip: Annotated[
+        float | None,
+        typer.Option(help="Deep models tune and train with gradients clipped to this L2 norm (default: the budget's)."),
+    ] = None,
     protocol: Annotated[str, typer.Option(help="Comma-separated protocols: paper, runs.")] = "paper",
     seeds: Annotated[int, typer.Option(help="Training seeds per cell (mean ± std).")] = 1,
     models: Annotated[str | None, typer.Option(help="Comma-separated models (default: the four deep ones).")] = None,
@@ -416,6 +427,8 @@ def reproduce_command(
         chosen_budget = replace(chosen_budget, resample_train=True)
     if monitor is not None:
         chosen_budget = replace(chosen_budget, monitor=monitor)
+    if grad_clip is not None:
+        chosen_budget = replace(chosen_budget, grad_clip=grad_clip)
     config = ReproduceConfig(
         dataset=dataset,
         budget=chosen_budget,

@@ -114,6 +114,23 @@ def test_a_monitoring_budget_shares_the_tuning_and_trains_anew(finished, workdir
     assert imported.pending() == 1
 
 
+def test_a_clipping_budget_tunes_and_trains_with_clipped_gradients_and_shares_the_baselines(workdir, tmp_path):
+    clipping = replace(TINY, grad_clip=0.5)
+    assert clipping.key != TINY.key and replace(clipping, grad_clip=None).key == TINY.key
+    assert clipping.for_tuning() == clipping and clipping.for_baselines() == TINY
+    config = replace(finished_config(), budget=clipping, protocols=("paper",), models=("cnn", "gbm"), seeds=1)
+    reproduction = reproduce(replace(config, feature_sets=("set_1",)), workdir)
+    record, baseline = reproduction.cell_records()
+    assert record["tuning"]["study"].endswith(f"-params-chunk4s-clip0.5-{clipping.key}")
+    bundle = json.loads((workdir / record["runs"][0]["run"] / "bundle.json").read_text())
+    assert bundle["train_config"]["grad_clip"] == 0.5
+    baseline_bundle = json.loads((workdir / baseline["runs"][0]["run"] / "bundle.json").read_text())
+    assert baseline_bundle["train_config"]["grad_clip"] is None
+    assert reproduction.cell_path("paper", "gbm", "set_1").parts[-4] == TINY.key
+    header = write_report(reproduction, tmp_path)["md"].read_text()
+    assert "batch 256, gradients clipped to an L2 norm of 0.5;" in header
+
+
 def test_another_split_keeps_its_own_records(finished, workdir):
     reproduction, _ = finished
     other = Reproduction(replace(finished_config(), chunk_seconds=5.0), workdir)
@@ -157,6 +174,8 @@ def test_a_budget_file_starts_from_a_named_budget_or_gives_every_field(tmp_path)
         ("name: x\nbase: fast\nstride_seconds: -1\n", "stride_seconds must be ≥ 0"),
         ("name: x\nbase: fast\nresample_train: 1\n", "resample_train must be true or false, not 1"),
         ("name: x\nbase: fast\nmonitor: accuracy\n", "monitor must be one of val_loss, val_accuracy, not 'accuracy'"),
+        ("name: x\nbase: fast\ngrad_clip: high\n", "grad_clip must be a number or null, not 'high'"),
+        ("name: x\nbase: fast\ngrad_clip: -1\n", "grad_clip must be > 0 (or null for no clipping), got -1"),
         ("- 1\n", "a budget file holds a mapping of budget fields to values"),
         ("name: [\n", "cannot read budget file"),
     ],

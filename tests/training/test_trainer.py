@@ -21,7 +21,8 @@ from surfclass.inference import WEIGHTS_FILE
 from surfclass.splits import SplitConfig
 from surfclass.training import TrainConfig, train
 from surfclass.training.data import window_data
-from surfclass.training.fit import FitState, extended_limit, improves, stops_early
+from surfclass.training.fit import FitState, extended_limit, improves, run_epoch, stops_early
+from surfclass.windows import WindowSet
 from tests.datasets.borealtc_fixtures import write_borealtc_fixture
 
 
@@ -95,6 +96,31 @@ def test_improves_by_monitor():
     assert improves("val_loss", {"val_loss": 9.0, "val_accuracy": 0.0}, FitState(max_epochs=5))  # the first epoch
     with pytest.raises(ConfigError, match="monitor must be one of val_loss, val_accuracy, not 'accuracy'"):
         TrainConfig(dataset="d", model="cnn", features="f", monitor="accuracy")
+
+
+@pytest.mark.parametrize("grad_clip", [None, 0.05, 1e6])
+def test_grad_clip_bounds_the_step_by_its_norm(grad_clip):
+    # one batch, plain SGD with lr 1: the step is the gradient itself, rescaled to at most grad_clip
+    torch.manual_seed(0)
+    model = torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(8 * 3, 4))
+    rng = np.random.default_rng(0)
+    windows = WindowSet(rng.normal(size=(8, 3)).astype(np.float32), np.array([2] * 8), np.array([[0, 8]]), seq_len=8)
+    x, y = next(windows.batches(8))
+    torch.nn.functional.cross_entropy(model(torch.from_numpy(x)), torch.from_numpy(y).long()).backward()
+    gradient_norm = float(torch.cat([p.grad.flatten() for p in model.parameters()]).norm())
+    before = torch.cat([p.detach().flatten() for p in model.parameters()])
+    run_epoch(model, windows, 8, torch.device("cpu"), torch.optim.SGD(model.parameters(), lr=1.0), 0, grad_clip)
+    step = float((torch.cat([p.detach().flatten() for p in model.parameters()]) - before).norm())
+    assert step == pytest.approx(min(gradient_norm, grad_clip or np.inf), rel=1e-5)
+    assert gradient_norm > 0.05  # the middle case clips
+
+
+def test_grad_clip_names_its_runs_and_refuses_nonpositive_norms():
+    config = TrainConfig(dataset="d", model="rnn", features="f")
+    assert replace(config, grad_clip=None).run_name() == config.run_name()  # runs from before the option keep names
+    assert replace(config, grad_clip=6.0).run_name() != config.run_name()
+    with pytest.raises(ConfigError, match=r"grad_clip must be > 0 \(or None for no clipping\), got 0"):
+        replace(config, grad_clip=0)
 
 
 def test_epoch_rules():

@@ -74,6 +74,10 @@ def test_a_study_refuses_another_search_under_its_name(tmp_path):
     assert TuneConfig(dataset="d", model="cnn", features="f", split=SplitConfig(seed=7)).study_name == (
         "d-cnn-f-paper-params-seed7"
     )
+    # clipped gradients are another search: in the name and the identity, which stays as it was without them
+    clipped = TuneConfig(dataset="d", model="cnn", features="f", grad_clip=6.0)
+    assert clipped.study_name == "d-cnn-f-paper-params-clip6" and clipped.identity()["grad_clip"] == 6.0
+    assert "grad_clip" not in config.identity()
 
 
 def test_seq_len_stage_searches_around_the_default(workdir):

@@ -37,9 +37,13 @@ class Budget:
     resample_train: bool = False
     #: the validation metric the final training selects its weights and stops on (tuning always uses the loss)
     monitor: str = DEFAULT_MONITOR
+    #: deep models, tuning and training: rescale each step's gradients to at most this L2 norm (None: none)
+    grad_clip: float | None = None
 
     def __post_init__(self) -> None:
         check_monitor(self.monitor)
+        if self.grad_clip is not None and not self.grad_clip > 0:
+            raise ConfigError(f"grad_clip must be > 0 (or null for no clipping), got {self.grad_clip}")
 
     def stride(self, rate: float) -> int:
         """Rows between consecutive training windows on a view sampled at `rate` Hz."""
@@ -52,13 +56,15 @@ class Budget:
     def key(self) -> str:
         """Name plus a hash of the numbers: records of an edited budget are never mixed with the old ones.
 
-        `resample_train` and `monitor` enter the hash only when not at their defaults, so budgets from
-        before those options keep their keys."""
+        `resample_train`, `monitor` and `grad_clip` enter the hash only when not at their defaults, so
+        budgets from before those options keep their keys."""
         numbers = self.to_dict()
         if not self.resample_train:
             del numbers["resample_train"]
         if self.monitor == DEFAULT_MONITOR:
             del numbers["monitor"]
+        if self.grad_clip is None:
+            del numbers["grad_clip"]
         return f"{self.name}-{sha256_json(numbers)[:8]}"
 
     def for_tuning(self) -> Budget:
@@ -66,8 +72,8 @@ class Budget:
         return replace(self, monitor=DEFAULT_MONITOR)
 
     def for_baselines(self) -> Budget:
-        """The budget whose baseline cells this one shares: baselines neither resample nor monitor."""
-        return replace(self, resample_train=False, monitor=DEFAULT_MONITOR)
+        """The budget whose baseline cells this one shares: baselines neither resample, monitor nor clip."""
+        return replace(self, resample_train=False, monitor=DEFAULT_MONITOR, grad_clip=None)
 
 
 BUDGETS: dict[str, Budget] = {
@@ -121,6 +127,12 @@ def read_budget(path: Path) -> Budget:
             raise ConfigError(f"{path}: {field_name} must be a whole number, not {value!r}")
         if kind == "float" and (isinstance(value, bool) or not isinstance(value, int | float)):
             raise ConfigError(f"{path}: {field_name} must be a number of seconds, not {value!r}")
+        if (
+            kind == "float | None"
+            and value is not None
+            and (isinstance(value, bool) or not isinstance(value, int | float))
+        ):
+            raise ConfigError(f"{path}: {field_name} must be a number or null, not {value!r}")
         if kind == "bool" and not isinstance(value, bool):
             raise ConfigError(f"{path}: {field_name} must be true or false, not {value!r}")
         if kind in ("int", "float") and (value < 0 or (value == 0 and field_name not in MAY_BE_ZERO)):

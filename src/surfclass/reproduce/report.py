@@ -233,6 +233,11 @@ def goals(reproduction: Reproduction, rows: list[dict[str, Any]]) -> dict[str, A
     }
 
 
+def clip_text(grad_clip: float | None) -> str:
+    """The budget line's words for gradient clipping: nothing without it."""
+    return "" if grad_clip is None else f", gradients clipped to an L2 norm of {grad_clip:g}"
+
+
 def markdown(
     reproduction: Reproduction, meta: dict[str, Any], rows: list[dict[str, Any]], stage1: list[dict[str, Any]]
 ) -> str:
@@ -253,7 +258,8 @@ def markdown(
         f" {budget['seq_len_epochs']} epochs, stage 2 (hyper-parameters + lr) {budget['params_trials']} trials ×"
         f" {budget['params_epochs']} epochs per set (TPE, Hyperband, proxy split); training {budget['epochs']}"
         f" (+{budget['extend_epochs']}) epochs, early stop {budget['early_stopping']} on the validation"
-        f" {MONITOR_TEXT[budget.get('monitor', 'val_loss')]}, batch {budget['batch_size']};"
+        f" {MONITOR_TEXT[budget.get('monitor', 'val_loss')]}, batch {budget['batch_size']}"
+        f"{clip_text(budget.get('grad_clip'))};"
         f" one training window every {budget['stride_seconds']:g} s ({strides}); test uses every window.",
         f"- Seeds: {meta['seeds']} training seed(s) per cell (0..{meta['seeds'] - 1}); tuning seed 0;"
         f" split seed {meta['split_seed']}.",

@@ -363,6 +363,7 @@ class Reproduction:
             batch_size=budget.batch_size,
             train_stride=budget.stride(self.prepared.view(view).rate),
             resample_train=budget.resample_train,
+            grad_clip=budget.grad_clip,
             threads=self.config.threads,
             tag=budget.for_tuning().key,
         )
@@ -425,6 +426,7 @@ class Reproduction:
                 early_stopping=budget.early_stopping,
                 improving_window=budget.improving_window,
                 monitor=budget.monitor,
+                grad_clip=budget.grad_clip if is_deep(model) else None,
                 seed=seed,
                 threads=self.config.threads,
             )

@@ -53,6 +53,8 @@ class TrainConfig:
     early_stopping: int = 20
     #: the validation metric that keeps the weights and drives early stopping, extension and the plateau schedule
     monitor: str = DEFAULT_MONITOR
+    #: deep models: rescale each step's gradients to at most this global L2 norm (None: no clipping)
+    grad_clip: float | None = None
     plateau_factor: float = 0.5
     plateau_patience: int = 5
     min_lr: float = 1e-5
@@ -69,6 +71,8 @@ class TrainConfig:
         if not self.lr > 0:
             raise ConfigError(f"lr must be > 0, got {self.lr}")
         check_monitor(self.monitor)
+        if self.grad_clip is not None and not self.grad_clip > 0:
+            raise ConfigError(f"grad_clip must be > 0 (or None for no clipping), got {self.grad_clip}")
         if self.device not in ("auto", "cpu", "cuda"):
             raise ConfigError(f"device must be auto, cpu or cuda, got {self.device!r}")
 
@@ -95,13 +99,15 @@ class TrainConfig:
         """Directory name: readable fields plus a hash of everything that changes the result.
 
         The hash covers the resolved parameters and weight decay, so a changed default makes a new run;
-        `resample_train` and `monitor` enter it only when not at their defaults, so runs from before those
-        options keep their names."""
+        `resample_train`, `monitor` and `grad_clip` enter it only when not at their defaults, so runs from
+        before those options keep their names."""
         identity = {k: v for k, v in self.to_dict().items() if k not in ("threads", "device")}
         if not self.resample_train:
             del identity["resample_train"]
         if self.monitor == DEFAULT_MONITOR:
             del identity["monitor"]
+        if self.grad_clip is None:
+            del identity["grad_clip"]
         identity.update(params=self.resolved_params(), weight_decay=self.resolved_weight_decay)
         protocol = self.split.protocol
         return f"{self.model}-{self.features}-{protocol}-s{self.seed}-{sha256_json(identity)[:8]}"

@@ -39,8 +39,10 @@ def run_epoch(
     device: torch.device,
     optimizer: torch.optim.Optimizer | None = None,
     seed: int | None = None,
+    grad_clip: float | None = None,
 ) -> tuple[float, np.ndarray]:
-    """One pass over `windows`: trains when an optimizer is given (shuffled with `seed`).
+    """One pass over `windows`: trains when an optimizer is given (shuffled with `seed`; each step's
+    gradients rescaled to a global L2 norm of at most `grad_clip` when given).
 
     Returns the mean cross-entropy and the predicted class of every window (in window order when
     not training).
@@ -59,6 +61,8 @@ def run_epoch(
             if training:
                 optimizer.zero_grad(set_to_none=True)
                 (loss / len(y)).backward()
+                if grad_clip is not None:
+                    nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
                 optimizer.step()
             total += float(loss.detach())
             seen += len(y)
@@ -133,6 +137,7 @@ class Fitter:
             self.device,
             self.optimizer,
             seed=self.config.seed * 100_003 + number,
+            grad_clip=self.config.grad_clip,
         )
         val_loss, val_pred = run_epoch(self.model, val, self.config.batch_size, self.device)
         record = {

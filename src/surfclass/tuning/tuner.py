@@ -63,6 +63,8 @@ class TuneConfig:
     train_stride: int = 1
     #: draw the strided proxy-train windows from a fresh random phase at each epoch
     resample_train: bool = False
+    #: rescale each step's gradients to at most this L2 norm (None: no clipping)
+    grad_clip: float | None = None
     seed: int = 0
     threads: int | None = None
     device: str = "auto"
@@ -91,14 +93,17 @@ class TuneConfig:
         name = f"{self.dataset}-{self.model}-{self.features}-{self.split.protocol}-{self.stage}"
         name += f"-{self.split.tag}" if self.split.tag else ""
         name += "-resampled" if self.resample_train else ""
+        name += f"-clip{self.grad_clip:g}" if self.grad_clip is not None else ""
         return f"{name}-{self.tag}" if self.tag else name
 
     def identity(self) -> dict[str, Any]:
         """What a study's trials are trained and scored on: a study continued under another identity would
         mix two searches. `trials` may grow (more trials continue the search) and `seed` may differ (each
-        machine of a shared study samples with its own)."""
+        machine of a shared study samples with its own). `grad_clip` enters only when set, so studies from
+        before that option keep their identity."""
         kept = ("dataset", "model", "features", "stage", "split", "seq_len", "epochs", "batch_size", "train_stride")
-        return {name: value for name, value in asdict(self).items() if name in kept or name == "resample_train"}
+        identity = {name: value for name, value in asdict(self).items() if name in kept or name == "resample_train"}
+        return identity if self.grad_clip is None else {**identity, "grad_clip": self.grad_clip}
 
 
 @dataclass
@@ -212,6 +217,7 @@ def objective_factory(config: TuneConfig, workdir: str | Path | None, storage: s
             epochs=config.epochs,
             extend_epochs=0,
             early_stopping=config.epochs,
+            grad_clip=config.grad_clip,
             seed=config.seed + trial.number,
         )
         fitter = Fitter(model, train_config, device)
