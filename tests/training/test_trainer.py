@@ -119,7 +119,7 @@ def test_grad_clip_names_its_runs_and_refuses_nonpositive_norms():
     config = TrainConfig(dataset="d", model="rnn", features="f")
     assert replace(config, grad_clip=None).run_name() == config.run_name()  # runs from before the option keep names
     assert replace(config, grad_clip=6.0).run_name() != config.run_name()
-    with pytest.raises(ConfigError, match=r"grad_clip must be > 0 \(or None for no clipping\), got 0"):
+    with pytest.raises(ConfigError, match="grad_clip must be > 0, or unset for no clipping; got 0"):
         replace(config, grad_clip=0)
 
 

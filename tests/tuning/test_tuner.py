@@ -78,6 +78,8 @@ def test_a_study_refuses_another_search_under_its_name(tmp_path):
     clipped = TuneConfig(dataset="d", model="cnn", features="f", grad_clip=6.0)
     assert clipped.study_name == "d-cnn-f-paper-params-clip6" and clipped.identity()["grad_clip"] == 6.0
     assert "grad_clip" not in config.identity()
+    with pytest.raises(ConfigError, match="grad_clip must be > 0, or unset for no clipping; got 0"):
+        TuneConfig(dataset="d", model="cnn", features="f", grad_clip=0)
 
 
 def test_seq_len_stage_searches_around_the_default(workdir):

@@ -15,7 +15,7 @@ from typing import Any
 
 from surfclass.errors import ConfigError
 from surfclass.io import read_mapping, sha256_json
-from surfclass.training.config import DEFAULT_MONITOR, check_monitor
+from surfclass.training.config import DEFAULT_MONITOR, check_grad_clip, check_monitor
 
 
 @dataclass(frozen=True)
@@ -42,8 +42,7 @@ class Budget:
 
     def __post_init__(self) -> None:
         check_monitor(self.monitor)
-        if self.grad_clip is not None and not self.grad_clip > 0:
-            raise ConfigError(f"grad_clip must be > 0 (or null for no clipping), got {self.grad_clip}")
+        check_grad_clip(self.grad_clip)
 
     def stride(self, rate: float) -> int:
         """Rows between consecutive training windows on a view sampled at `rate` Hz."""

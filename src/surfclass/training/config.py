@@ -17,6 +17,12 @@ MONITORS = ("val_loss", "val_accuracy")
 DEFAULT_MONITOR = MONITORS[0]
 
 
+def check_grad_clip(grad_clip: float | None) -> None:
+    """A ConfigError unless `grad_clip` is None (no clipping) or a positive gradient norm."""
+    if grad_clip is not None and not grad_clip > 0:
+        raise ConfigError(f"grad_clip must be > 0, or unset for no clipping; got {grad_clip}")
+
+
 def check_monitor(monitor: str) -> None:
     """A ConfigError unless `monitor` is one of `MONITORS`."""
     if monitor not in MONITORS:
@@ -71,8 +77,7 @@ class TrainConfig:
         if not self.lr > 0:
             raise ConfigError(f"lr must be > 0, got {self.lr}")
         check_monitor(self.monitor)
-        if self.grad_clip is not None and not self.grad_clip > 0:
-            raise ConfigError(f"grad_clip must be > 0 (or None for no clipping), got {self.grad_clip}")
+        check_grad_clip(self.grad_clip)
         if self.device not in ("auto", "cpu", "cuda"):
             raise ConfigError(f"device must be auto, cpu or cuda, got {self.device!r}")
 

@@ -37,7 +37,7 @@ from surfclass.io import write_json_atomic
 from surfclass.models import create_model, default_params, sample_params, search_space
 from surfclass.paths import resolve_workdir
 from surfclass.splits import SplitConfig
-from surfclass.training.config import TrainConfig
+from surfclass.training.config import TrainConfig, check_grad_clip
 from surfclass.training.data import scaled_data
 from surfclass.training.fit import FitState, Fitter, fit, pick_device
 
@@ -81,6 +81,7 @@ class TuneConfig:
         for name in ("trials", "epochs", "batch_size", "train_stride", "heartbeat_interval"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        check_grad_clip(self.grad_clip)
         if self.grace_period <= self.heartbeat_interval:
             raise ConfigError(
                 f"grace_period ({self.grace_period} s) must be longer than heartbeat_interval "
