@@ -51,6 +51,8 @@ def test_params_stage_reports_every_epoch_and_resumes(workdir):
     trials = trials_of(config, storage)
     assert resumed.completed + resumed.pruned == 6
     assert [(t.number, t.params) for t in trials[:4]] == first
+    # the continued search draws new points, not the first run's again (its sampler has a seed of its own)
+    assert not [t.number for t in trials[4:] if t.params in [params for _, params in first]]
 
 
 def test_a_study_refuses_another_search_under_its_name(tmp_path):

@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import optuna
 import torch
 
@@ -247,8 +248,17 @@ def finished_trial_seconds(study: optuna.Study) -> float:
 IDENTITY_ATTR = "surfclass_identity"
 
 
-def create_study(config: TuneConfig, storage: str, worker: int = 0) -> optuna.Study:
-    """Open (or create) the study; each worker samples with its own seed so workers do not repeat points.
+def sampler_seed(seed: int, worker: int, held: int) -> int:
+    """The TPE seed of a worker: `seed + 1000 * worker` on a new study; on a study that already holds `held`
+    trials, one drawn from all three, so a continued search does not draw its first points again."""
+    if held == 0:
+        return seed + 1000 * worker
+    return int(np.random.SeedSequence([seed, worker, held]).generate_state(1)[0])
+
+
+def create_study(config: TuneConfig, storage: str, worker: int = 0, held: int | None = None) -> optuna.Study:
+    """Open (or create) the study; each worker samples with its own seed so workers do not repeat points,
+    and a continued study (`held` trials, counted here when not given) with a seed of its own.
 
     A new study records the config's identity; an existing one must have been created with the same
     (a ConfigError names what differs). A study from before identities were recorded takes this one."""
@@ -256,10 +266,11 @@ def create_study(config: TuneConfig, storage: str, worker: int = 0) -> optuna.St
         study_name=config.study_name,
         storage=open_storage(storage, config.heartbeat_interval, config.grace_period),
         direction="minimize",
-        sampler=optuna.samplers.TPESampler(seed=config.seed + 1000 * worker),
         pruner=optuna.pruners.HyperbandPruner(min_resource=3, max_resource=config.epochs),
         load_if_exists=True,
     )
+    held = len(study.get_trials(deepcopy=False)) if held is None else held
+    study.sampler = optuna.samplers.TPESampler(seed=sampler_seed(config.seed, worker, held))
     identity = json.loads(json.dumps(config.identity()))  # as stored: tuples become lists
     recorded = study.user_attrs.get(IDENTITY_ATTR)
     if recorded is None:
@@ -277,11 +288,14 @@ def create_study(config: TuneConfig, storage: str, worker: int = 0) -> optuna.St
     return study
 
 
-def run_worker(config: TuneConfig, storage: str, workdir: str | Path | None, worker: int = 0) -> None:
+def run_worker(
+    config: TuneConfig, storage: str, workdir: str | Path | None, worker: int = 0, held: int | None = None
+) -> None:
     """Add trials to the study until it holds `config.trials` finished (complete or pruned) ones, counting
-    the running trials of live workers; trials of dead workers fail and are queued again first."""
+    the running trials of live workers; trials of dead workers fail and are queued again first. `held`:
+    the trials the study held when this search started (see `create_study`)."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = create_study(config, storage, worker)
+    study = create_study(config, storage, worker, held)
     objective = objective_factory(config, workdir, storage)
     counted = counted_states(storage)
     while True:
@@ -298,12 +312,12 @@ def tune(
     """Run (or continue) a study with `jobs` worker processes and write its best parameters as JSON."""
     storage = storage or default_storage(config, workdir)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    create_study(config, storage)  # create once before the workers race to it
+    held = len(create_study(config, storage).get_trials(deepcopy=False))  # create once before the workers race to it
     if jobs <= 1:
-        run_worker(config, storage, workdir)
+        run_worker(config, storage, workdir, held=held)
     else:
         context = multiprocessing.get_context("spawn")
-        workers = [context.Process(target=run_worker, args=(config, storage, workdir, i)) for i in range(jobs)]
+        workers = [context.Process(target=run_worker, args=(config, storage, workdir, i, held)) for i in range(jobs)]
         for worker in workers:
             worker.start()
         for worker in workers:
