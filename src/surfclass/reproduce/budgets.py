@@ -124,14 +124,11 @@ def read_budget(path: Path) -> Budget:
         kind = known[field_name].type
         if kind == "int" and (isinstance(value, bool) or not isinstance(value, int)):
             raise ConfigError(f"{path}: {field_name} must be a whole number, not {value!r}")
-        if kind == "float" and (isinstance(value, bool) or not isinstance(value, int | float)):
-            raise ConfigError(f"{path}: {field_name} must be a number of seconds, not {value!r}")
-        if (
-            kind == "float | None"
-            and value is not None
-            and (isinstance(value, bool) or not isinstance(value, int | float))
-        ):
-            raise ConfigError(f"{path}: {field_name} must be a number or null, not {value!r}")
+        optional = kind == "float | None"
+        is_number = isinstance(value, int | float) and not isinstance(value, bool)
+        if kind in ("float", "float | None") and not is_number and not (optional and value is None):
+            expected = "a number or null" if optional else "a number of seconds"
+            raise ConfigError(f"{path}: {field_name} must be {expected}, not {value!r}")
         if kind == "bool" and not isinstance(value, bool):
             raise ConfigError(f"{path}: {field_name} must be true or false, not {value!r}")
         if kind in ("int", "float") and (value < 0 or (value == 0 and field_name not in MAY_BE_ZERO)):

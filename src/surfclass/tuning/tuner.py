@@ -296,13 +296,14 @@ def run_worker(
     the trials the study held when this search started (see `create_study`)."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = create_study(config, storage, worker, held)
-    objective = objective_factory(config, workdir, storage)
+    objective = None  # scales the data: built only once a trial is to run
     counted = counted_states(storage)
     while True:
         with _heartbeat_api():
             optuna.storages.fail_stale_trials(study)
         if len(study.get_trials(deepcopy=False, states=counted)) >= config.trials:
             return
+        objective = objective or objective_factory(config, workdir, storage)
         study.optimize(objective, n_trials=1, catch=(SurplusTrial,))
 
 
