@@ -1,9 +1,11 @@
 """MiniRocket: short windows padded to its 9 taps, and a saved model restored to identical features and scores."""
 
 import numpy as np
+import pytest
 from safetensors.numpy import load_file
 
 from surfclass.baselines import minirocket
+from surfclass.errors import ConfigError
 from surfclass.windows import WindowSet
 
 
@@ -37,6 +39,12 @@ def test_saved_model_restores_aeons_parameters_and_scores(tmp_path):
     np.testing.assert_array_equal(probabilities, model.probabilities(x))
     np.testing.assert_allclose(probabilities.sum(axis=1), 1.0, rtol=1e-6)
     assert model.summary()["features"] == 840 and (probabilities.argmax(axis=1) == y).mean() > 0.9
+    assert state["input_shape"] == [4, 16]
+    with pytest.raises(ValueError, match="number of channels"):
+        restored.features(x[:, :, :3])
+    del state["input_shape"]
+    with pytest.raises(ConfigError, match=r"bundle.json: the MiniRocket model has no `input_shape`"):
+        minirocket.load(tmp_path, {"params": params, "state": state})
 
 
 def test_a_penalty_at_the_edge_of_the_grid_is_reported(capsys):

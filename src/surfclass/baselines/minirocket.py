@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 from aeon.transformations.collection.convolution_based import MiniRocket
-from aeon.utils.validation import check_n_jobs
 from numpy.typing import NDArray
 from safetensors.numpy import load_file, save_file
 from scipy.special import softmax
@@ -24,6 +23,8 @@ from threadpoolctl import threadpool_limits
 
 from surfclass.baselines.base import window_features
 from surfclass.baselines.ridge import fit_ridge
+from surfclass.errors import ConfigError
+from surfclass.inference.bundle import BUNDLE_FILE
 from surfclass.inference.predictor import BATCH_SIZE
 from surfclass.io import replacing
 from surfclass.progress import STDERR
@@ -80,7 +81,12 @@ class MiniRocketModel:
         tensors.update({f"ridge.{name}": np.ascontiguousarray(a) for name, a in self.arrays.items()})
         with replacing(run_dir / WEIGHTS_FILE) as tmp:
             save_file(tensors, str(tmp))
-        return {"file": WEIGHTS_FILE, "alpha": self.alpha, "n_kernels": int(self.transform.n_kernels_)}
+        return {
+            "file": WEIGHTS_FILE,
+            "alpha": self.alpha,
+            "n_kernels": int(self.transform.n_kernels_),
+            "input_shape": [int(self.transform.metadata_[key]) for key in ("n_channels", "n_timepoints")],
+        }
 
     def summary(self) -> dict[str, Any]:
         """One pass over the training windows; fitted numbers: biases, feature statistics and ridge."""
@@ -148,13 +154,20 @@ def fit(
 
 
 def load(run_dir: Path, model: dict[str, Any]) -> MiniRocketModel:
-    """The model saved by `MiniRocketModel.save`: aeon's MiniRocket with the fitted attributes its fit sets."""
+    """The model saved by `MiniRocketModel.save`.
+
+    aeon's MiniRocket is fitted on one zero series of the saved input shape, which sets its state and
+    input checks through its public API, and then takes the saved fitted parameters.
+    """
     state = model["state"]
+    if "input_shape" not in state:
+        raise ConfigError(
+            f"{run_dir / BUNDLE_FILE}: the MiniRocket model has no `input_shape`: it was written by an older"
+            " surfclass; fit it again"
+        )
     tensors = load_file(str(run_dir / state["file"]))
-    transform = _transform(model["params"], None, 0)
+    transform = _transform(model["params"], None, 0).fit(np.zeros((1, *state["input_shape"]), np.float32))
     transform.parameters = tuple(tensors[f"minirocket.{name}"] for name in PARAMETERS)
     transform.n_kernels_ = state["n_kernels"]
-    transform._n_jobs = check_n_jobs(transform.n_jobs)
-    transform.is_fitted = True
     arrays = {name: tensors[f"ridge.{name}"] for name in ("feature_mean", "feature_scale", "coef", "intercept")}
     return MiniRocketModel(transform, arrays, float(state["alpha"]), {})
