@@ -168,6 +168,5 @@ def load(run_dir: Path, model: dict[str, Any]) -> MiniRocketModel:
     tensors = load_file(str(run_dir / state["file"]))
     transform = _transform(model["params"], None, 0).fit(np.zeros((1, *state["input_shape"]), np.float32))
     transform.parameters = tuple(tensors[f"minirocket.{name}"] for name in PARAMETERS)
-    transform.n_kernels_ = state["n_kernels"]
     arrays = {name: tensors[f"ridge.{name}"] for name in ("feature_mean", "feature_scale", "coef", "intercept")}
     return MiniRocketModel(transform, arrays, float(state["alpha"]), {})
