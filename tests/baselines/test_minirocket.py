@@ -39,7 +39,7 @@ def test_saved_model_restores_aeons_parameters_and_scores(tmp_path):
     np.testing.assert_array_equal(probabilities, model.probabilities(x))
     np.testing.assert_allclose(probabilities.sum(axis=1), 1.0, rtol=1e-6)
     assert model.summary()["features"] == 840 and (probabilities.argmax(axis=1) == y).mean() > 0.9
-    assert state["input_shape"] == [4, 16]
+    assert set(state) == {"file", "alpha", "input_shape"} and state["input_shape"] == [4, 16]
     with pytest.raises(ValueError, match="number of channels"):
         restored.features(x[:, :, :3])
     del state["input_shape"]

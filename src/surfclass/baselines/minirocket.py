@@ -84,7 +84,6 @@ class MiniRocketModel:
         return {
             "file": WEIGHTS_FILE,
             "alpha": self.alpha,
-            "n_kernels": int(self.transform.n_kernels_),
             "input_shape": [int(self.transform.metadata_[key]) for key in ("n_channels", "n_timepoints")],
         }
 
