@@ -13,7 +13,7 @@ CLASSES = ["asphalt", "grass", "snow", "tiles"]
 
 
 def reference_metrics(y_true: list[int], y_pred: list[int], n_classes: int) -> dict:
-    """Per-class counts and scores by plain loops (tiles never predicted nor present: all zero)."""
+    """The confusion matrix and per-class (precision, recall, F1, support) by plain loops; 0 where undefined."""
     confusion = [[0] * n_classes for _ in range(n_classes)]
     for t, p in zip(y_true, y_pred, strict=True):
         confusion[t][p] += 1
