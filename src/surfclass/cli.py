@@ -492,7 +492,9 @@ def demo_command(
 @reports_errors
 def evaluate_command(
     run: Annotated[Path, typer.Argument(help="A run directory (bundle).")],
-    role: Annotated[str, typer.Option(help="Split role to evaluate: test, val or train.")] = "test",
+    role: Annotated[
+        str, typer.Option(help="Split role to evaluate: test, val, train, proxy_train or proxy_val.")
+    ] = "test",
     workdir: WorkdirOption = None,
     as_json: JsonOption = False,
 ) -> None:

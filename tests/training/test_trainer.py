@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -181,7 +182,7 @@ def test_resampled_training_draws_new_windows_each_epoch(fixture_workdir):
     assert again.metrics["test"] == resampled.metrics["test"]
 
 
-def test_bundle_round_trip_gives_identical_predictions(fixture_workdir):
+def test_bundle_round_trip_gives_identical_predictions(fixture_workdir, tmp_path):
     config = TrainConfig(
         dataset="borealtc",
         model="rnn",
@@ -230,6 +231,10 @@ def test_bundle_round_trip_gives_identical_predictions(fixture_workdir):
     ):
         assert key in meta
     assert meta["split"]["protocol"] == "paper" and meta["versions"]["torch"].startswith("2.")
+    too_long = shutil.copytree(result.path, tmp_path / "too-long")
+    (too_long / "bundle.json").write_text(json.dumps({**meta, "seq_len": 600}))  # longer than every 5-s chunk
+    with pytest.raises(ConfigError, match=r"test role of its paper-protocol split holds no window of 600 rows"):
+        evaluate_bundle(too_long, workdir=fixture_workdir)
 
 
 def test_same_seed_same_numbers(fixture_workdir, tmp_path):

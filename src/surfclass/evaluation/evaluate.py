@@ -30,9 +30,15 @@ def evaluate_bundle(
         )
     view = prepared.view(meta["view"]["name"])
     split = get_split(prepared, view.name, SplitConfig(**meta["split"]["config"]))
-    windows = WindowSet(view.array(predictor.feature_names), view.labels, split.segments(role), predictor.seq_len)
-    predictions = [predictor.predict_proba(x).argmax(axis=1) for x, _ in windows.batches(batch_size)]
-    predicted = np.concatenate(predictions) if predictions else np.empty(0, dtype=np.int64)
+    segments = split.segments(role)
+    windows = WindowSet(view.array(predictor.feature_names), view.labels, segments, predictor.seq_len)
+    if len(windows) == 0:
+        longest = int((segments[:, 1] - segments[:, 0]).max()) if len(segments) else 0
+        raise ConfigError(
+            f"{predictor.path}: the {role} role of its {meta['split']['protocol']}-protocol split holds no window of "
+            f"{predictor.seq_len} rows ({len(segments)} segment(s), the longest {longest} rows); nothing to evaluate"
+        )
+    predicted = np.concatenate([predictor.predict_proba(x).argmax(axis=1) for x, _ in windows.batches(batch_size)])
     return {
         "bundle": str(predictor.path),
         "role": role,
