@@ -9,6 +9,7 @@ import torch
 from torch import nn
 
 from surfclass.datasets.store import PreparedDataset
+from surfclass.errors import ConfigError
 from surfclass.models import create_model, list_models
 from surfclass.splits import SplitConfig
 from surfclass.training.data import window_data
@@ -36,6 +37,11 @@ def bench_train(
             optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
             loss_fn = nn.CrossEntropyLoss()
             for batch_size in batch_sizes:
+                if len(windows) < 2 * batch_size:
+                    raise ConfigError(
+                        f"{prepared.name} {feature_set}: {len(windows)} training windows of {seq_len} rows make fewer "
+                        f"than two batches of {batch_size} (the first step only warms up); use a smaller batch size"
+                    )
                 samples, began, steps = 0, None, 0
                 for x, y in windows.batches(batch_size, shuffle=True, seed=steps, drop_last=True):
                     loss = loss_fn(model(torch.from_numpy(x)), torch.from_numpy(y))

@@ -1,0 +1,67 @@
+"""The training-throughput and prepare benchmarks: their rows, and the cases they refuse."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from surfclass.bench.train import DEFAULT_CASES
+from surfclass.cli import app
+from surfclass.datasets.store import PreparedDataset, prepare
+from surfclass.models import create_model
+from surfclass.splits import SplitConfig
+from surfclass.training.data import window_data
+from tests.datasets.borealtc_fixtures import write_borealtc_fixture
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def source_root(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bench")
+    write_borealtc_fixture(root / "sources" / "borealtc", runs_per_class=3, seconds=60)
+    return root / "sources"
+
+
+@pytest.fixture(scope="module")
+def workdir(source_root):
+    work = source_root.parent / "work"
+    prepare("borealtc", source=source_root / "borealtc", workdir=work, progress=False)
+    return work
+
+
+def test_bench_train_times_every_model_case_and_batch_size(workdir):
+    args = ["bench", "train", "--workdir", str(workdir), "--model", "rnn", "--model", "cnn", "--threads", "1"]
+    result = runner.invoke(app, [*args, "--batch-size", "16", "--batch-size", "32", "--seconds", "0.2", "--json"])
+    assert result.exit_code == 0, result.output
+    rows = json.loads(result.stdout)
+    expected = [(s, L, m, b) for s, L in DEFAULT_CASES for m in ("rnn", "cnn") for b in (16, 32)]
+    assert [(r["feature_set"], r["seq_len"], r["model"], r["batch_size"]) for r in rows] == expected
+    prepared = PreparedDataset.open("borealtc", workdir)
+    for r in rows:
+        data = window_data(prepared, r["feature_set"], SplitConfig(), r["seq_len"], roles=("train",))
+        model = create_model(r["model"], len(data.features.columns), len(prepared.classes), r["seq_len"])
+        assert r["view"] == data.view.name and r["threads"] == 1
+        assert r["train_windows"] == len(data.windows["train"])
+        assert r["parameters"] == sum(p.numel() for p in model.parameters())
+        assert r["samples_per_s"] > 0
+        assert r["epoch_s"] == pytest.approx(r["train_windows"] / r["samples_per_s"])
+    table = runner.invoke(app, [*args, "--batch-size", "16", "--seconds", "0.1"])
+    assert table.exit_code == 0 and "training throughput, 1 threads" in table.stdout
+
+
+def test_bench_train_refuses_a_batch_size_the_windows_cannot_fill_twice(workdir):
+    result = runner.invoke(
+        app, ["bench", "train", "--workdir", str(workdir), "--model", "rnn", "--batch-size", "100000"]
+    )
+    assert result.exit_code == 2
+    assert "borealtc set_6: " in result.stderr and "fewer than two batches of 100000" in result.stderr
+    assert "Traceback" not in result.output
+
+
+def test_bench_prepare_times_a_fresh_prepare_and_the_unchanged_rerun(source_root):
+    result = runner.invoke(app, ["bench", "prepare", "borealtc", "--source-root", str(source_root), "--json"])
+    assert result.exit_code == 0, result.output
+    (row,) = json.loads(result.stdout)
+    assert row["dataset"] == "borealtc" and row["runs"] == 15 and row["rerun_status"] == "up-to-date"
+    assert row["rows"]["imu"] == 15 * 6001 and row["prepare_s"] > 0 and row["rerun_unchanged_s"] > 0
