@@ -31,17 +31,17 @@ def bench_train(
     for feature_set, seq_len in cases:
         data = window_data(prepared, feature_set, SplitConfig(), seq_len, roles=("train",))
         windows = data.windows["train"]
+        if len(windows) < 2 * max(batch_sizes):
+            raise ConfigError(
+                f"{prepared.name} {feature_set}: {len(windows)} training windows of {seq_len} rows make fewer than "
+                f"two batches of {max(batch_sizes)} (the first step only warms up); use a smaller batch size"
+            )
         for name in models or list_models():
             torch.manual_seed(0)
             model = create_model(name, len(data.features.columns), len(prepared.classes), seq_len)
             optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
             loss_fn = nn.CrossEntropyLoss()
             for batch_size in batch_sizes:
-                if len(windows) < 2 * batch_size:
-                    raise ConfigError(
-                        f"{prepared.name} {feature_set}: {len(windows)} training windows of {seq_len} rows make fewer "
-                        f"than two batches of {batch_size} (the first step only warms up); use a smaller batch size"
-                    )
                 samples, began, steps = 0, None, 0
                 for x, y in windows.batches(batch_size, shuffle=True, seed=steps, drop_last=True):
                     loss = loss_fn(model(torch.from_numpy(x)), torch.from_numpy(y))
