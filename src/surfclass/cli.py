@@ -727,6 +727,9 @@ def bench_train_command(
     batch_size: Annotated[list[int] | None, typer.Option(help="Batch sizes (repeatable).")] = None,
     threads: int = 2,
     seconds: Annotated[float, typer.Option(help="Timed training per model and batch size.")] = 5.0,
+    after_minirocket: Annotated[
+        bool, typer.Option(help="Time every case again after a MiniRocket fit in the same process.")
+    ] = False,
     workdir: WorkdirOption = None,
     as_json: JsonOption = False,
 ) -> None:
@@ -739,6 +742,7 @@ def bench_train_command(
         batch_sizes=tuple(batch_size or (256, 1024)),
         threads=threads,
         seconds=seconds,
+        after_minirocket=after_minirocket,
     )
     if as_json:
         print_json(rows)
@@ -752,7 +756,9 @@ def bench_train_command(
         "batch",
         "samples/s",
         "epoch s",
-        title=f"training throughput, {threads} threads",
+        *(("when", "ratio") if after_minirocket else ()),
+        title=f"training throughput, {threads} threads"
+        + (", before and after a MiniRocket fit" if after_minirocket else ""),
     )
     for r in rows:
         table.add_row(
@@ -764,6 +770,7 @@ def bench_train_command(
             str(r["batch_size"]),
             f"{r['samples_per_s']:.0f}",
             f"{r['epoch_s']:.1f}",
+            *((r["phase"].split()[0], f"{r['ratio']:.2f}" if "ratio" in r else "") if after_minirocket else ()),
         )
     console.print(table)
 

@@ -1,5 +1,10 @@
 """MiniRocket: short windows padded to its 9 taps, and a saved model restored to identical features and scores."""
 
+import os
+import subprocess
+import sys
+
+import numba
 import numpy as np
 import pytest
 from safetensors.numpy import load_file
@@ -57,3 +62,25 @@ def test_a_penalty_at_the_edge_of_the_grid_is_reported(capsys):
     model = minirocket.fit(train, train, ["a", "b"], 2, params, seed=0, threads=1)
     assert model.alpha in (1e-3, 1e-2) and set(model.summary()["val_errors"]) == {"0.001", "0.01"}
     assert f"the ridge penalty {model.alpha:g} is at the edge of the grid 0.001 … 0.01" in capsys.readouterr().err
+
+
+def test_minirocket_runs_on_numbas_workqueue_layer_not_openmp():
+    """numba's OpenMP layer spins beside PyTorch's OpenMP threads (PyTorch training ~100x slower after a fit)."""
+    rng = np.random.default_rng(2)
+    train = WindowSet(rng.normal(size=(400, 2)).astype(np.float32), np.repeat([0, 1], 200), np.array([[0, 400]]), 12)
+    params = {**minirocket.DEFAULT_PARAMS, "n_kernels": 84, "alphas": [1.0]}
+    minirocket.fit(train, train, ["a", "b"], 2, params, seed=0, threads=2)
+    assert numba.threading_layer() == minirocket.NUMBA_THREADING_LAYER == "workqueue"
+    assert minirocket.use_numba_threading_layer() == "workqueue"  # once started, the layer in use
+
+
+@pytest.mark.parametrize(
+    ("environment", "layer"),
+    [({"NUMBA_THREADING_LAYER": "omp"}, "omp"), ({"NUMBA_THREADING_LAYER_PRIORITY": "omp tbb workqueue"}, "default")],
+)
+def test_a_threading_layer_the_user_chose_is_kept(environment, layer):
+    code = "import numba, surfclass.baselines.minirocket; print(numba.config.THREADING_LAYER)"
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_THREADING_LAYER")}
+    result = subprocess.run([sys.executable, "-c", code], env={**env, **environment}, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == layer

@@ -59,6 +59,21 @@ def test_bench_train_refuses_a_batch_size_the_windows_cannot_fill_twice(workdir)
     assert "Traceback" not in result.output
 
 
+def test_bench_train_after_minirocket_times_every_case_again_on_numbas_chosen_layer(workdir):
+    args = ["bench", "train", "--workdir", str(workdir), "--model", "cnn", "--threads", "1", "--batch-size", "16"]
+    result = runner.invoke(app, [*args, "--seconds", "0.1", "--after-minirocket", "--json"])
+    assert result.exit_code == 0, result.output
+    rows = json.loads(result.stdout)
+    assert [r["phase"] for r in rows] == ["before minirocket"] * 2 + ["after minirocket"] * 2
+    before, after = rows[:2], rows[2:]
+    for first, again in zip(before, after, strict=True):
+        assert (first["feature_set"], first["model"]) == (again["feature_set"], again["model"])
+        assert again["numba_layer"] == "workqueue" and "ratio" not in first
+        assert again["ratio"] == pytest.approx(again["samples_per_s"] / first["samples_per_s"])
+    table = runner.invoke(app, [*args, "--seconds", "0.05", "--after-minirocket"])
+    assert table.exit_code == 0 and "before and after a MiniRocket fit" in table.stdout and "after" in table.stdout
+
+
 def test_bench_prepare_times_a_fresh_prepare_and_the_unchanged_rerun(source_root):
     result = runner.invoke(app, ["bench", "prepare", "borealtc", "--source-root", str(source_root), "--json"])
     assert result.exit_code == 0, result.output

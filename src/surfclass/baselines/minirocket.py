@@ -6,15 +6,21 @@ the penalty of least squared error on the validation windows). The ridge gives s
 probabilities: the predicted probabilities are the softmax of its decision function. The fitted
 MiniRocket arrays (channel combinations, dilations, features per dilation, biases), the feature
 statistics and the ridge coefficients are stored in model.safetensors.
+
+aeon runs MiniRocket through numba. numba's OpenMP threading layer spin-waits beside PyTorch's own
+OpenMP threads and left PyTorch training up to 100x slower in the same process, so this module, the
+only one that imports aeon, selects numba's `workqueue` layer before numba starts its threads
+(`use_numba_threading_layer`), unless the user chose a layer.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
-from aeon.transformations.collection.convolution_based import MiniRocket
 from numpy.typing import NDArray
 from safetensors.numpy import load_file, save_file
 from scipy.special import softmax
@@ -29,6 +35,31 @@ from surfclass.inference.predictor import BATCH_SIZE
 from surfclass.io import replacing
 from surfclass.progress import STDERR
 from surfclass.windows import WindowSet
+
+#: numba's threading layer for MiniRocket: it does not spin beside PyTorch's OpenMP threads
+NUMBA_THREADING_LAYER = "workqueue"
+
+
+def use_numba_threading_layer() -> str:
+    """Select `NUMBA_THREADING_LAYER` for numba unless the user chose a layer (NUMBA_THREADING_LAYER or
+    NUMBA_THREADING_LAYER_PRIORITY in the environment, or `numba.config.THREADING_LAYER` set in code).
+
+    Returns the layer numba will use (or already uses, once its threads are started: then it cannot change).
+    """
+    try:
+        return numba.threading_layer()
+    except ValueError:  # not started yet: the layer can still be chosen
+        pass
+    user_chose = numba.config.THREADING_LAYER != "default" or any(
+        name in os.environ for name in ("NUMBA_THREADING_LAYER", "NUMBA_THREADING_LAYER_PRIORITY")
+    )
+    if not user_chose:
+        numba.config.THREADING_LAYER = NUMBA_THREADING_LAYER
+    return numba.config.THREADING_LAYER
+
+
+use_numba_threading_layer()
+from aeon.transformations.collection.convolution_based import MiniRocket  # noqa: E402  (after the layer is set)
 
 WEIGHTS_FILE = "model.safetensors"
 #: MiniRocket's kernels have 9 taps: shorter windows are zero-padded at their start (zero is the training mean)
