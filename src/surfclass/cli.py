@@ -240,6 +240,9 @@ def train_command(
     ] = "val_loss",
     grad_clip: GradClipOption = None,
     seed: Annotated[int, typer.Option(help="Seed of initialisation and shuffling.")] = 0,
+    ensemble: Annotated[
+        int, typer.Option(help="K > 1: a cross-fitted ensemble of K members, each validated on its own fold.")
+    ] = 1,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
     resume: Annotated[bool, typer.Option(help="Continue an unfinished run from its last epoch.")] = False,
@@ -277,6 +280,7 @@ def train_command(
         resample_train=resample_train,
         monitor=monitor,
         grad_clip=grad_clip,
+        ensemble=ensemble,
         threads=threads,
         device=device,
         **training_keys,
@@ -290,7 +294,7 @@ def train_command(
     console.print(
         f"test accuracy {test['accuracy']:.4f}, macro F1 {test['macro']['f1']:.4f} on {test['windows']} windows "
         f"({protocol} protocol, split seed {split_seed}, seed {seed}); validation accuracy "
-        f"{result.metrics['val']['accuracy']:.4f}"
+        f"{result.metrics['val']['accuracy']:.4f}" + (f" (out of fold, {ensemble} members)" if ensemble > 1 else "")
     )
 
 

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from safetensors import SafetensorError
 from safetensors.torch import load_file
 
 from surfclass.baselines import is_baseline
@@ -22,6 +23,7 @@ from surfclass.errors import ConfigError
 from surfclass.inference.predictor import BasePredictor
 from surfclass.io import read_json, save_tensors_atomic, write_json_atomic
 from surfclass.models import create_model
+from surfclass.models.ensemble import Ensemble
 
 BUNDLE_FILE = "bundle.json"
 WEIGHTS_FILE = "model.safetensors"
@@ -82,12 +84,23 @@ def load(path: str | Path) -> BasePredictor:
         from surfclass.baselines.predictor import load_baseline
 
         return load_baseline(run_dir, meta)
-    model = create_model(
-        meta["model"]["name"],
-        input_dim=len(meta["features"]["columns"]),
-        num_classes=len(meta["classes"]),
-        seq_len=int(meta["seq_len"]),
-        **meta["model"]["params"],
-    )
-    model.load_state_dict(load_file(str(run_dir / WEIGHTS_FILE)))
+
+    def member() -> torch.nn.Module:
+        return create_model(
+            meta["model"]["name"],
+            input_dim=len(meta["features"]["columns"]),
+            num_classes=len(meta["classes"]),
+            seq_len=int(meta["seq_len"]),
+            **meta["model"]["params"],
+        )
+
+    ensemble = meta["model"].get("ensemble")
+    model = Ensemble([member() for _ in range(ensemble["members"])]) if ensemble else member()
+    try:
+        model.load_state_dict(load_file(str(run_dir / WEIGHTS_FILE)))
+    except (RuntimeError, OSError, SafetensorError) as exc:  # missing, unreadable or mismatched weights
+        first = str(exc).strip().splitlines()[0]
+        raise ConfigError(
+            f"{run_dir / WEIGHTS_FILE}: does not hold the weights bundle.json describes ({first})"
+        ) from None
     return Predictor(model, meta, run_dir)

@@ -8,6 +8,10 @@ Protocols
 - ``runs``: whole runs go to test, validation and train, stratified by class; no run is shared.
   The tuning proxy is the train / validation split itself.
 
+Cross-fitting (``val_folds`` K > 0, either protocol): the non-test chunks (or runs) are cut into K
+stratified folds; validation is fold ``val_fold`` and train the other K − 1, so the K splits of
+``cross_fit_configs`` validate every non-test window once and share one test set.
+
 Windows are built inside chunks only, so no window crosses a chunk boundary. An optional guard
 gap drops the first ``gap_seconds`` of a chunk whose predecessor in the same run belongs to
 another subset, so data of different subsets is at least that far apart in time.
@@ -42,6 +46,10 @@ class SplitConfig:
     proxy_val_fraction: float = 0.2
     gap_seconds: float = 0.0
     seed: int = 69
+    #: cross-fitting: validation is fold `val_fold` of `val_folds` stratified folds of the non-test chunks
+    #: (or runs) instead of a `val_fraction` of them; 0 = off
+    val_folds: int = 0
+    val_fold: int = 0
 
     def __post_init__(self) -> None:
         if self.protocol not in PROTOCOLS:
@@ -56,6 +64,21 @@ class SplitConfig:
             raise ConfigError(f"proxy_fraction must be in (0, 1], got {self.proxy_fraction}")
         if self.gap_seconds < 0:
             raise ConfigError(f"gap_seconds must be >= 0, got {self.gap_seconds}")
+        if self.val_folds == 1 or self.val_folds < 0:
+            raise ConfigError(f"val_folds must be 0 (off) or at least 2, got {self.val_folds}")
+        if not 0 <= self.val_fold < max(self.val_folds, 1):
+            raise ConfigError(f"val_fold must be in 0 … {max(self.val_folds - 1, 0)}, got {self.val_fold}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a dict; the cross-fitting fields only when on, so keys of other splits stay as they were."""
+        raw = asdict(self)
+        if not self.val_folds:
+            del raw["val_folds"], raw["val_fold"]
+        return raw
+
+    def cross_fit_configs(self, folds: int) -> list[SplitConfig]:
+        """The `folds` splits of a cross-fitted ensemble: the same test set, validation on each fold in turn."""
+        return [replace(self, val_folds=folds, val_fold=fold) for fold in range(folds)]
 
     @property
     def tag(self) -> str:
@@ -67,8 +90,11 @@ class SplitConfig:
             parts.append(f"chunk{self.chunk_seconds:g}s")
         if self.seed != default.seed:
             parts.append(f"seed{self.seed}")
-        if replace(self, chunk_seconds=default.chunk_seconds, seed=default.seed) != default:
-            parts.append(sha256_json(asdict(self))[:8])
+        if self.val_folds:
+            parts.append(f"fold{self.val_fold}of{self.val_folds}")
+        plain = replace(self, chunk_seconds=default.chunk_seconds, seed=default.seed, val_folds=0, val_fold=0)
+        if plain != default:
+            parts.append(sha256_json(self.to_dict())[:8])
         return "-".join(parts)
 
 
@@ -87,7 +113,7 @@ class Split:
     @property
     def key(self) -> str:
         """Short content key of the split's inputs (data, view, config)."""
-        return sha256_json({"data": self.data_fingerprint, "view": self.view, "config": asdict(self.config)})[:12]
+        return sha256_json({"data": self.data_fingerprint, "view": self.view, "config": self.config.to_dict()})[:12]
 
     @property
     def gap_rows(self) -> int:
@@ -137,7 +163,7 @@ class Split:
             "view": self.view,
             "rate": self.rate,
             "data_fingerprint": self.data_fingerprint,
-            "config": asdict(self.config),
+            "config": self.config.to_dict(),
             "chunks": {c: self.chunks[c].tolist() for c in self.chunks.columns},
         }
 
@@ -198,6 +224,26 @@ def stratified_pick(
     return np.sort(rest), np.sort(picked)
 
 
+def stratified_folds(
+    items: np.ndarray, labels: np.ndarray, folds: int, seed: int, *, what: str, classes: list[str], view: str
+) -> np.ndarray:
+    """The fold (0 … folds − 1) of each of `items`, stratified by `labels` with a seeded shuffle."""
+    counts = np.bincount(labels, minlength=len(classes))
+    for code, count in enumerate(counts):
+        if 0 < count < folds:
+            raise DataError(
+                f"class {classes[code]!r} has only {count} non-test {what} in view {view!r}; {folds} stratified "
+                f"folds need at least {folds} per class (use fewer folds or shorter chunks)"
+            )
+    from sklearn.model_selection import StratifiedKFold  # local: keeps `import surfclass` light
+
+    fold_of = np.empty(len(items), dtype=np.int64)
+    splitter = StratifiedKFold(n_splits=folds, shuffle=True, random_state=seed)
+    for fold, (_, held_out) in enumerate(splitter.split(np.zeros(len(items)), labels)):
+        fold_of[held_out] = fold
+    return fold_of
+
+
 def make_split(prepared: PreparedDataset, view_name: str, config: SplitConfig) -> Split:
     """Compute a split of one view of a prepared dataset."""
     view = prepared.view(view_name)
@@ -219,7 +265,12 @@ def make_split(prepared: PreparedDataset, view_name: str, config: SplitConfig) -
         return stratified_pick(items, labels, fraction, config.seed, what=what, **common)
 
     development, test = pick(units, config.test_fraction)
-    train, val = pick(development, config.val_fraction)
+    if config.val_folds:
+        labels = np.array([label_of[i] for i in development], dtype=np.int64)
+        fold_of = stratified_folds(development, labels, config.val_folds, config.seed, what=what, **common)
+        train, val = development[fold_of != config.val_fold], development[fold_of == config.val_fold]
+    else:
+        train, val = pick(development, config.val_fraction)
     if config.protocol == "paper":
         proxy = development if config.proxy_fraction >= 1 else pick(development, config.proxy_fraction)[1]
         proxy_train, proxy_val = pick(proxy, config.proxy_val_fraction)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 from surfclass.baselines import baseline_params, is_baseline
@@ -65,6 +65,8 @@ class TrainConfig:
     plateau_patience: int = 5
     min_lr: float = 1e-5
     seed: int = 0
+    #: deep models: K > 1 trains a cross-fitted ensemble of K members (see `surfclass.training.trainer`)
+    ensemble: int = 1
     threads: int | None = None
     device: str = "auto"
 
@@ -78,6 +80,12 @@ class TrainConfig:
             raise ConfigError(f"lr must be > 0, got {self.lr}")
         check_monitor(self.monitor)
         check_grad_clip(self.grad_clip)
+        if self.ensemble < 1:
+            raise ConfigError(f"ensemble must be >= 1 (1: a single model), got {self.ensemble}")
+        if self.ensemble > 1 and is_baseline(self.model):
+            raise ConfigError(f"--ensemble trains deep models only; {self.model} is a classical baseline")
+        if self.ensemble > 1 and self.split.val_folds:
+            raise ConfigError("an ensemble makes its own validation folds: give it a split without val_folds")
         if self.device not in ("auto", "cpu", "cuda"):
             raise ConfigError(f"device must be auto, cpu or cuda, got {self.device!r}")
 
@@ -93,8 +101,17 @@ class TrainConfig:
             return baseline_params(self.model, self.params)
         return {**default_params(self.model), **self.params}
 
+    def member(self, fold: int) -> TrainConfig:
+        """The run of an ensemble's member `fold`: validated on that fold of the non-test data, trained on the
+        others, with its own seed (`seed` × K + fold)."""
+        (split,) = self.split.cross_fit_configs(self.ensemble)[fold : fold + 1]
+        return replace(self, split=split, ensemble=1, seed=self.seed * self.ensemble + fold)
+
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        raw = {**asdict(self), "split": self.split.to_dict()}
+        if self.ensemble == 1:
+            del raw["ensemble"]
+        return raw
 
     @classmethod
     def from_dict(cls, raw: dict[str, Any]) -> TrainConfig:
@@ -115,4 +132,5 @@ class TrainConfig:
             del identity["grad_clip"]
         identity.update(params=self.resolved_params(), weight_decay=self.resolved_weight_decay)
         protocol = self.split.protocol
-        return f"{self.model}-{self.features}-{protocol}-s{self.seed}-{sha256_json(identity)[:8]}"
+        kind = f"{self.model}x{self.ensemble}" if self.ensemble > 1 else self.model
+        return f"{kind}-{self.features}-{protocol}-s{self.seed}-{sha256_json(identity)[:8]}"

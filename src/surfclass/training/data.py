@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from sklearn.preprocessing import StandardScaler
@@ -41,15 +41,22 @@ class ScaledData:
             )
         return windows
 
+    def with_split(self, split_config: SplitConfig) -> ScaledData:
+        """The same scaled data (shared, not copied) with the roles of another split of the view."""
+        return replace(self, split=get_split(self.prepared, self.view.name, split_config))
+
 
 def scaled_data(
-    prepared: PreparedDataset, feature_set: str, split_config: SplitConfig, fit_role: str = "train"
+    prepared: PreparedDataset, feature_set: str, split_config: SplitConfig, fit_role: str | tuple[str, ...] = "train"
 ) -> ScaledData:
-    """The feature set's columns of its view, scaled with a StandardScaler fitted on `fit_role` rows."""
+    """The feature set's columns of its view, scaled with a StandardScaler fitted on the rows of `fit_role`
+    (or of several roles together)."""
     view, features = prepared.feature_view(feature_set)
     split = get_split(prepared, view.name, split_config)
     raw = view.array(features.columns)
-    scaler = fit_scaler(raw, split.rows(fit_role))
+    roles = (fit_role,) if isinstance(fit_role, str) else fit_role
+    rows = split.rows(roles[0]) if len(roles) == 1 else np.sort(np.concatenate([split.rows(r) for r in roles]))
+    scaler = fit_scaler(raw, rows)
     return ScaledData(prepared, view, features, split, scaler, scale(scaler, raw))
 
 
@@ -73,13 +80,18 @@ def window_data(
     roles: tuple[str, ...] = ("train", "val", "test"),
     strides: dict[str, int] | None = None,
     resampled: tuple[str, ...] = (),
+    scaled: ScaledData | None = None,
 ) -> WindowData:
-    """Windows of `roles` over the feature set's view, standardised with the rows of the first role only.
+    """Windows of `roles` over the feature set's view, standardised with the rows of the first role only
+    (or by `scaled`, already scaled data of the view whose split is replaced by `split_config`).
 
     `strides` keeps every n-th window of a role (default: every window); the roles in `resampled` draw
     a fresh phase of that stride at each shuffled pass (see `ResampledWindows`).
     """
-    scaled = scaled_data(prepared, feature_set, split_config, fit_role=roles[0])
+    if scaled is None:
+        scaled = scaled_data(prepared, feature_set, split_config, fit_role=roles[0])
+    else:
+        scaled = scaled.with_split(split_config)
     strides = strides or {}
     windows = {role: scaled.windows(role, seq_len, strides.get(role, 1), role in resampled) for role in roles}
     return WindowData(scaled.view, scaled.features, scaled.split, scaled.scaler, seq_len, windows)

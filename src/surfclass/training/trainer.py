@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from torch import nn
@@ -27,6 +28,7 @@ from surfclass.evaluation.plots import plot_confusion, plot_curves
 from surfclass.inference.bundle import BUNDLE_FILE, save_bundle
 from surfclass.io import read_json, write_json_atomic, write_text_atomic
 from surfclass.models import create_model
+from surfclass.models.ensemble import Ensemble
 from surfclass.paths import resolve_workdir
 from surfclass.progress import STDERR
 from surfclass.splits.scaling import scaler_to_dict
@@ -36,8 +38,9 @@ from surfclass.training.checkpoint import (
     save_checkpoint,
 )
 from surfclass.training.config import TrainConfig
-from surfclass.training.data import WindowData, window_data
+from surfclass.training.data import ScaledData, WindowData, scaled_data, window_data
 from surfclass.training.fit import FitState, Fitter, fit, pick_device, run_epoch
+from surfclass.windows import Windows
 
 CONFIG_FILE = "config.json"
 
@@ -65,19 +68,22 @@ def train(
 
     A finished run with the same configuration is returned as is (unless `force`); an unfinished
     one continues from its last completed epoch with `resume`. A classical baseline (`surfclass.baselines`)
-    is fitted in one go on the same windows and written as the same kind of run directory.
+    is fitted in one go on the same windows and written as the same kind of run directory. With
+    `config.ensemble` K > 1, K members are trained one after the other (`train_ensemble`).
     """
     run_dir = run_directory(config, workdir)
     if (run_dir / BUNDLE_FILE).is_file() and not force:
         return RunResult(run_dir, "complete", read_json(run_dir / BUNDLE_FILE)["metrics"])
-    checkpoint = load_checkpoint(run_dir) if run_dir.is_dir() and not force else None
-    if checkpoint is not None and not resume:
+    fit_dirs = [run_dir] if config.ensemble == 1 else [member_dir(run_dir, k) for k in range(config.ensemble)]
+    checkpoints = [load_checkpoint(d) if d.is_dir() and not force else None for d in fit_dirs]
+    if any(checkpoints) and not resume:
+        epoch = max(c[1]["epoch"] for c in checkpoints if c)
         raise ConfigError(
-            f"{run_dir} holds an unfinished run (epoch {checkpoint[1]['epoch']}); pass --resume to continue it "
-            f"or --force to start again"
+            f"{run_dir} holds an unfinished run (epoch {epoch}); pass --resume to continue it or --force to start again"
         )
     if force and run_dir.is_dir():
-        clear_checkpoint(run_dir)
+        for fit_dir in (d for d in fit_dirs if d.is_dir()):
+            clear_checkpoint(fit_dir)
         (run_dir / BUNDLE_FILE).unlink(missing_ok=True)
     run_dir.mkdir(parents=True, exist_ok=True)
     write_json_atomic(run_dir / CONFIG_FILE, config.to_dict())
@@ -90,28 +96,66 @@ def train(
         torch.set_num_threads(config.threads)
     device = pick_device(config.device)
     prepared = PreparedDataset.open(config.dataset, workdir)
+    if config.ensemble > 1:
+        return train_ensemble(config, prepared, run_dir, checkpoints, device, progress, on_epoch)
+    data = config_window_data(config, prepared)
+    model = new_model(config, prepared, data)
+    started = time.perf_counter()
+    state = fit_model(config, model, data, run_dir, checkpoints[0], device, progress, on_epoch)
+    metrics = evaluate_windows(model, data, prepared.classes, config.batch_size, device)
+    metrics["training"] = {
+        **training_summary(config, state, data, model),
+        "seconds_this_session": time.perf_counter() - started,
+    }
+    title = f"{config.dataset} {config.features} {config.model} ({config.split.protocol} protocol)"
+    plot_curves(state.history, run_dir / "curves.png", title)
+    return finish_run(
+        config, prepared, data, model, metrics, run_dir, title, "resumed" if checkpoints[0] else "trained"
+    )
+
+
+def member_dir(run_dir: Path, fold: int) -> Path:
+    """Where member `fold` of an ensemble run keeps its checkpoints and history."""
+    return run_dir / f"member-{fold}"
+
+
+def config_window_data(config: TrainConfig, prepared: PreparedDataset, scaled: ScaledData | None = None) -> WindowData:
+    """The windows a run trains, validates and tests on (scaled by `scaled` when given)."""
     view_name = prepared.definition.feature_set(config.features).view
-    seq_len = config.seq_len or prepared.definition.default_seq_len(view_name, config.model)
-    data = window_data(
+    return window_data(
         prepared,
         config.features,
         config.split,
-        seq_len,
+        config.seq_len or prepared.definition.default_seq_len(view_name, config.model),
         strides={"train": config.train_stride, "val": config.train_stride},
         resampled=("train",) if config.resample_train else (),
+        scaled=scaled,
     )
-    params = config.resolved_params()
 
+
+def new_model(config: TrainConfig, prepared: PreparedDataset, data: WindowData) -> nn.Module:
+    """The run's model, initialised from `config.seed`."""
     torch.manual_seed(config.seed)
-    model = create_model(config.model, len(data.features.columns), len(prepared.classes), seq_len, **params)
-    fitter = Fitter(model, config, device)
-    state = FitState(max_epochs=config.epochs)
-    status = "trained"
-    if checkpoint is not None:
-        state = fitter.restore(*checkpoint)
-        status = "resumed"
+    params = config.resolved_params()
+    return create_model(config.model, len(data.features.columns), len(prepared.classes), data.seq_len, **params)
 
-    started = time.perf_counter()
+
+def fit_model(
+    config: TrainConfig,
+    model: nn.Module,
+    data: WindowData,
+    fit_dir: Path,
+    checkpoint: tuple[dict[str, torch.Tensor], dict[str, Any]] | None,
+    device: torch.device,
+    progress: bool,
+    on_epoch: Callable[[dict[str, Any]], None] | None,
+    label: str = "",
+) -> FitState:
+    """Fit `model` on the training windows (from `checkpoint` when given), checkpointing every epoch in
+    `fit_dir`; leaves the model with its best validation weights. A finished checkpoint fits no epoch."""
+    fit_dir.mkdir(parents=True, exist_ok=True)
+    fitter = Fitter(model, config, device)
+    state = fitter.restore(*checkpoint) if checkpoint is not None else FitState(max_epochs=config.epochs)
     with Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -122,13 +166,13 @@ def train(
         transient=True,
     ) as bar:
         task = bar.add_task(
-            f"{config.model} {config.features}", total=state.max_epochs, completed=state.epoch, stats=""
+            f"{config.model} {config.features}{label}", total=state.max_epochs, completed=state.epoch, stats=""
         )
 
         def after_epoch(record: dict[str, Any]) -> None:
             tensors, extra = fitter.snapshot(state)
-            save_checkpoint(run_dir, state.epoch, tensors, extra)
-            write_history(run_dir, state.history)
+            save_checkpoint(fit_dir, state.epoch, tensors, extra)
+            write_history(fit_dir, state.history)
             stats = (
                 f"loss {record['train_loss']:.4f} val {record['val_loss']:.4f} "
                 f"acc {record['val_accuracy']:.3f} lr {record['lr']:.1e}"
@@ -138,10 +182,13 @@ def train(
                 on_epoch(record)
 
         fit(fitter, data.windows["train"], data.windows["val"], state, after_epoch)
-
     model.load_state_dict(state.best_state)
-    metrics = evaluate_windows(model, data, prepared.classes, config.batch_size, device)
-    metrics["training"] = {
+    return state
+
+
+def training_summary(config: TrainConfig, state: FitState, data: WindowData, model: nn.Module) -> dict[str, Any]:
+    """The training figures of one fitted model (the `training` block of metrics.json)."""
+    return {
         "epochs": state.epoch,
         "best_epoch": state.best_epoch,
         "monitor": config.monitor,
@@ -149,37 +196,131 @@ def train(
         "best_val_accuracy": state.history[state.best_epoch - 1]["val_accuracy"],
         "extended": state.max_epochs > config.epochs,
         "stopped_early": state.epoch < state.max_epochs,
-        "seconds_this_session": time.perf_counter() - started,
         "seconds_total": sum(h["seconds"] for h in state.history),
         "train_windows": len(data.windows["train"]),
         "parameters": sum(p.numel() for p in model.parameters()),
     }
-    title = f"{config.dataset} {config.features} {config.model} ({config.split.protocol} protocol)"
+
+
+def train_ensemble(
+    config: TrainConfig,
+    prepared: PreparedDataset,
+    run_dir: Path,
+    checkpoints: list[tuple[dict[str, torch.Tensor], dict[str, Any]] | None],
+    device: torch.device,
+    progress: bool,
+    on_epoch: Callable[[dict[str, Any]], None] | None,
+) -> RunResult:
+    """A cross-fitted ensemble: the non-test chunks (or runs) are cut into K stratified folds; member k is
+    validated (early stopping, kept weights, plateau schedule) on fold k and trained on the others, so every
+    non-test window trains K − 1 members and no member sees a test window. The members share one scaler,
+    fitted on all non-test rows. Validation metrics are out of fold (each window predicted by the member
+    that did not train on it); the test windows are evaluated once, with the members' averaged probabilities.
+    """
+    started = time.perf_counter()
+    scaled = scaled_data(prepared, config.features, config.split, fit_role=("train", "val"))
+    members, member_data, summaries = [], [], []
+    for fold in range(config.ensemble):
+        member = config.member(fold)
+        data = config_window_data(member, prepared, scaled)
+        model = new_model(member, prepared, data)
+        label = f" member {fold + 1}/{config.ensemble}"
+        state = fit_model(
+            member, model, data, member_dir(run_dir, fold), checkpoints[fold], device, progress, on_epoch, label
+        )
+        members.append(model)
+        member_data.append(data)
+        summaries.append({"fold": fold, "seed": member.seed, **training_summary(member, state, data, model)})
+    ensemble = Ensemble(members)
+    data = config_window_data(config, prepared, scaled)  # the test windows, the same for every member
+    out_of_fold = [(m, d.windows["val"]) for m, d in zip(members, member_data, strict=True)]
+    metrics = {
+        "val": pooled_metrics(out_of_fold, prepared.classes, config.batch_size, device),
+        "test": window_metrics(ensemble, data.windows["test"], prepared.classes, config.batch_size, device),
+        "training": {
+            "ensemble": config.ensemble,
+            "epochs": sum(m["epochs"] for m in summaries),
+            "monitor": config.monitor,
+            "seconds_this_session": time.perf_counter() - started,
+            "seconds_total": sum(m["seconds_total"] for m in summaries),
+            "train_windows": sum(m["train_windows"] for m in summaries),
+            "parameters": sum(p.numel() for p in ensemble.parameters()),
+            "members": summaries,
+        },
+    }
+    title = f"{config.dataset} {config.features} {config.model} ×{config.ensemble} ({config.split.protocol} protocol)"
+    result = finish_run(
+        config, prepared, data, ensemble, metrics, run_dir, title, "resumed" if any(checkpoints) else "trained"
+    )
+    for fold in range(config.ensemble):
+        clear_checkpoint(member_dir(run_dir, fold))
+    return result
+
+
+def finish_run(
+    config: TrainConfig,
+    prepared: PreparedDataset,
+    data: WindowData,
+    model: nn.Module,
+    metrics: dict[str, Any],
+    run_dir: Path,
+    title: str,
+    status: str,
+) -> RunResult:
+    """Write the confusion plot, metrics.json and the bundle (last: it marks the run complete)."""
     plot_confusion(metrics["test"]["confusion"], prepared.classes, run_dir / "confusion.png", title)
-    plot_curves(state.history, run_dir / "curves.png", title)
     write_json_atomic(run_dir / "metrics.json", metrics)
-    save_bundle(run_dir, model.cpu(), bundle_meta(config, prepared, data, params, metrics))
+    save_bundle(run_dir, model.cpu(), bundle_meta(config, prepared, data, config.resolved_params(), metrics))
     clear_checkpoint(run_dir)
     return RunResult(run_dir, status, metrics)
+
+
+def window_metrics(
+    model: nn.Module, windows: Windows, classes: list[str], batch_size: int, device: torch.device
+) -> dict[str, Any]:
+    """Mean cross-entropy and classification metrics of `model` on `windows`."""
+    loss, predictions = run_epoch(model, windows, batch_size, device)
+    return {"loss": loss, **classification_metrics(windows.labels, predictions, classes)}
+
+
+def pooled_metrics(
+    parts: list[tuple[nn.Module, Windows]], classes: list[str], batch_size: int, device: torch.device
+) -> dict[str, Any]:
+    """Metrics of the predictions of several models, each on its own windows, pooled into one set."""
+    losses, labels, predictions = [], [], []
+    for model, windows in parts:
+        loss, predicted = run_epoch(model, windows, batch_size, device)
+        losses.append(loss * len(windows))
+        labels.append(windows.labels)
+        predictions.append(predicted)
+    labels_all = np.concatenate(labels)
+    return {
+        "loss": sum(losses) / max(len(labels_all), 1),
+        **classification_metrics(labels_all, np.concatenate(predictions), classes),
+    }
 
 
 def evaluate_windows(
     model: nn.Module, data: WindowData, classes: list[str], batch_size: int, device: torch.device
 ) -> dict[str, Any]:
     """Validation and (once) test metrics of the kept model."""
-    out = {}
-    for role in ("val", "test"):
-        windows = data.windows[role]
-        loss, predictions = run_epoch(model, windows, batch_size, device)
-        out[role] = {"loss": loss, **classification_metrics(windows.labels, predictions, classes)}
-    return out
+    return {role: window_metrics(model, data.windows[role], classes, batch_size, device) for role in ("val", "test")}
 
 
 def bundle_meta(
     config: TrainConfig, prepared: PreparedDataset, data: WindowData, params: dict[str, Any], metrics: dict[str, Any]
 ) -> dict[str, Any]:
+    model = {"name": config.model, "params": params}
+    if config.ensemble > 1:
+        members = metrics["training"]["members"]
+        model["ensemble"] = {
+            "members": config.ensemble,
+            "member_val": [
+                {k: m[k] for k in ("fold", "seed", "best_epoch", "best_val_loss", "best_val_accuracy")} for m in members
+            ],
+        }
     return {
-        "model": {"name": config.model, "params": params},
+        "model": model,
         "dataset": config.dataset,
         "classes": prepared.classes,
         "features": {"name": config.features, "columns": list(data.features.columns)},

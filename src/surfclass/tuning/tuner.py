@@ -104,7 +104,8 @@ class TuneConfig:
         machine of a shared study samples with its own). `grad_clip` enters only when set, so studies from
         before that option keep their identity."""
         kept = ("dataset", "model", "features", "stage", "split", "seq_len", "epochs", "batch_size", "train_stride")
-        identity = {name: value for name, value in asdict(self).items() if name in kept or name == "resample_train"}
+        raw = {**asdict(self), "split": self.split.to_dict()}
+        identity = {name: value for name, value in raw.items() if name in kept or name == "resample_train"}
         return identity if self.grad_clip is None else {**identity, "grad_clip": self.grad_clip}
 
 
@@ -335,7 +336,7 @@ def tune(
     result = {
         "study": config.study_name,
         "storage": storage,
-        "config": asdict(config),
+        "config": {**asdict(config), "split": config.split.to_dict()},
         "best_value": best.value,
         "best_trial": best.number,
         "seq_len": best.user_attrs["seq_len"],
