@@ -124,3 +124,44 @@ def test_split_tags_name_what_differs_from_the_default():
     assert SplitConfig(chunk_seconds=2.5, seed=7).tag == "chunk2.5s-seed7"
     other = SplitConfig(gap_seconds=1.0).tag
     assert len(other) == 8 and other != SplitConfig(gap_seconds=2.0).tag
+
+
+@pytest.mark.parametrize("protocol", ["paper", "runs"])
+def test_cross_fit_folds_validate_every_non_test_unit_once_and_keep_the_test_set(borealtc, protocol):
+    base = SplitConfig(protocol=protocol)
+    plain = make_split(borealtc, "pro", base)
+    folds = [make_split(borealtc, "pro", config) for config in base.cross_fit_configs(4)]
+    unit = "run" if protocol == "runs" else "chunk_id"
+    chunks = plain.chunks.assign(chunk_id=np.arange(len(plain.chunks)))
+    development = set(chunks.loc[chunks["subset"] != "test", unit])
+    seen = []
+    for fold in folds:
+        assert fold.chunks["subset"].eq("test").equals(plain.chunks["subset"].eq("test"))  # one test set
+        subset = fold.chunks["subset"].to_numpy()
+        val_units = set(chunks.loc[subset == "val", unit])
+        assert set(chunks.loc[subset == "train", unit]) == development - val_units
+        seen.extend(val_units)
+        per_class = fold.chunks[subset == "val"].groupby("label").size()
+        assert len(per_class) == len(borealtc.classes)  # stratified: every class in every fold
+    assert sorted(seen) == sorted(development)  # each non-test chunk (or run) validates exactly once
+    counts = [int((f.chunks["subset"] == "val").sum()) for f in folds]
+    assert max(counts) - min(counts) <= len(borealtc.classes)
+    if protocol == "runs":  # no run in two subsets of a fold
+        for fold in folds:
+            assert fold.chunks.groupby("run")["subset"].nunique().max() == 1
+
+
+def test_cross_fit_configs_are_named_keyed_and_checked():
+    configs = SplitConfig().cross_fit_configs(3)
+    assert [c.tag for c in configs] == ["fold0of3", "fold1of3", "fold2of3"]
+    assert "val_folds" not in SplitConfig().to_dict() and configs[1].to_dict()["val_fold"] == 1
+    assert SplitConfig(**configs[2].to_dict()) == configs[2]
+    with pytest.raises(ConfigError, match="val_folds must be 0 \\(off\\) or at least 2, got 1"):
+        SplitConfig(val_folds=1)
+    with pytest.raises(ConfigError, match="val_fold must be in 0 … 2, got 3"):
+        SplitConfig(val_folds=3, val_fold=3)
+
+
+def test_too_few_units_of_a_class_for_the_folds(borealtc):
+    with pytest.raises(DataError, match=r"class '\w+' has only \d+ non-test runs in view 'pro'; 20 stratified folds"):
+        make_split(borealtc, "pro", SplitConfig(protocol="runs", val_folds=20))
