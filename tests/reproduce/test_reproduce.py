@@ -562,3 +562,26 @@ def test_the_cli_names_a_table_it_refuses(finished, workdir, tmp_path):
     assert result.exit_code == 2, result.output
     assert "computed under the tiny-" in result.output and "this reproduction uses smoke-c968540f" in result.output
     assert not (fresh / "reproduce").exists()
+
+
+def test_an_ensemble_budget_shares_tuning_and_baselines_and_trains_cross_fitted_ensembles(finished, workdir, tmp_path):
+    reproduction, _ = finished
+    ensembling = replace(TINY, ensemble=2)
+    assert ensembling.key != TINY.key and replace(ensembling, ensemble=1).key == TINY.key
+    assert ensembling.for_tuning() == TINY and ensembling.for_baselines() == TINY
+    config = replace(
+        finished_config(), budget=ensembling, protocols=("paper",), models=("cnn", "gbm"), feature_sets=("set_1",)
+    )
+    assert Reproduction(config, workdir).pending() == 1  # tuning and the baseline cell are shared; the cnn cell is new
+    record, baseline = reproduce(config, workdir).cell_records()
+    (plain,) = [
+        r
+        for r in reproduction.cell_records()
+        if (r["protocol"], r["model"], r["features"]) == ("paper", "cnn", "set_1")
+    ]
+    assert record["params"] == plain["params"] and baseline["model"] == "gbm"
+    for run in record["runs"]:
+        meta = json.loads((workdir / run["run"] / "bundle.json").read_text())
+        assert meta["model"]["ensemble"]["members"] == 2 and len(meta["metrics"]["training"]["members"]) == 2
+    header = write_report(Reproduction(config, workdir), tmp_path)["md"].read_text()
+    assert "each deep model a cross-fitted ensemble of 2 members" in header

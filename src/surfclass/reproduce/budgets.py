@@ -39,6 +39,8 @@ class Budget:
     monitor: str = DEFAULT_MONITOR
     #: deep models, tuning and training: rescale each step's gradients to at most this L2 norm (None: none)
     grad_clip: float | None = None
+    #: deep models' final trainings: K > 1 trains each as a cross-fitted ensemble of K members
+    ensemble: int = 1
 
     def __post_init__(self) -> None:
         check_monitor(self.monitor)
@@ -55,8 +57,8 @@ class Budget:
     def key(self) -> str:
         """Name plus a hash of the numbers: records of an edited budget are never mixed with the old ones.
 
-        `resample_train`, `monitor` and `grad_clip` enter the hash only when not at their defaults, so
-        budgets from before those options keep their keys."""
+        `resample_train`, `monitor`, `grad_clip` and `ensemble` enter the hash only when not at their
+        defaults, so budgets from before those options keep their keys."""
         numbers = self.to_dict()
         if not self.resample_train:
             del numbers["resample_train"]
@@ -64,15 +66,19 @@ class Budget:
             del numbers["monitor"]
         if self.grad_clip is None:
             del numbers["grad_clip"]
+        if self.ensemble == 1:
+            del numbers["ensemble"]
         return f"{self.name}-{sha256_json(numbers)[:8]}"
 
     def for_tuning(self) -> Budget:
-        """The budget whose studies and window lengths this one shares: the same but for `monitor`."""
-        return replace(self, monitor=DEFAULT_MONITOR)
+        """The budget whose studies and window lengths this one shares: the same but for `monitor` and
+        `ensemble`, which only the final trainings use."""
+        return replace(self, monitor=DEFAULT_MONITOR, ensemble=1)
 
     def for_baselines(self) -> Budget:
-        """The budget whose baseline cells this one shares: baselines neither resample, monitor nor clip."""
-        return replace(self, resample_train=False, monitor=DEFAULT_MONITOR, grad_clip=None)
+        """The budget whose baseline cells this one shares: baselines neither resample, monitor, clip nor
+        form ensembles."""
+        return replace(self, resample_train=False, monitor=DEFAULT_MONITOR, grad_clip=None, ensemble=1)
 
 
 BUDGETS: dict[str, Budget] = {

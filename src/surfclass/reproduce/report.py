@@ -238,6 +238,13 @@ def clip_text(grad_clip: float | None) -> str:
     return "" if grad_clip is None else f", gradients clipped to an L2 norm of {grad_clip:g}"
 
 
+def ensemble_text(members: int) -> str:
+    """The budget line's words for cross-fitted ensembles: nothing for single models."""
+    if members == 1:
+        return ""
+    return f"; each deep model a cross-fitted ensemble of {members} members (validated on their own fold)"
+
+
 def markdown(
     reproduction: Reproduction, meta: dict[str, Any], rows: list[dict[str, Any]], stage1: list[dict[str, Any]]
 ) -> str:
@@ -259,7 +266,7 @@ def markdown(
         f" {budget['params_epochs']} epochs per set (TPE, Hyperband, proxy split); training {budget['epochs']}"
         f" (+{budget['extend_epochs']}) epochs, early stop {budget['early_stopping']} on the validation"
         f" {MONITOR_TEXT[budget.get('monitor', 'val_loss')]}, batch {budget['batch_size']}"
-        f"{clip_text(budget.get('grad_clip'))};"
+        f"{clip_text(budget.get('grad_clip'))}{ensemble_text(budget.get('ensemble', 1))};"
         f" one training window every {budget['stride_seconds']:g} s ({strides}); test uses every window.",
         f"- Seeds: {meta['seeds']} training seed(s) per cell (0..{meta['seeds'] - 1}); tuning seed 0;"
         f" split seed {meta['split_seed']}.",

@@ -6,7 +6,7 @@ set with that length fixed; the final model is then trained with `seeds` seeds a
 on the test windows. Classical baselines skip both stages. Every finished step leaves a JSON
 record under `<workdir>/reproduce/<dataset>/<budget key>/<protocol>/` (`<protocol>-<split tag>/` for a
 split other than the default, e.g. `paper-chunk2s`), the tuning steps under the key of the budget
-without its training monitor (`Budget.for_tuning`); a record that exists is not
+without its training monitor and ensemble (`Budget.for_tuning`); a record that exists is not
 computed again, so a killed reproduction continues where it stopped. The steps form independent
 chains, one per protocol, model and view: `workers` processes compute different chains at once.
 """
@@ -153,7 +153,7 @@ class Reproduction:
         self.reference = reference_for(config.dataset)
         self.plan = make_plan(config, self.prepared, self.reference)
         self.folder = reproduce_dir(workdir, config.dataset, config.budget)
-        # budgets that differ in the training's monitor alone share their studies and window lengths
+        # budgets that differ in the training's monitor or ensemble alone share their studies and window lengths
         self.tuning_folder = reproduce_dir(workdir, config.dataset, config.budget.for_tuning())
         # the baselines neither resample nor monitor: budgets that differ in those alone share their cells
         self.baseline_folder = reproduce_dir(workdir, config.dataset, config.budget.for_baselines())
@@ -427,6 +427,7 @@ class Reproduction:
                 improving_window=budget.improving_window,
                 monitor=budget.monitor,
                 grad_clip=budget.grad_clip if is_deep(model) else None,
+                ensemble=budget.ensemble if is_deep(model) else 1,
                 seed=seed,
                 threads=self.config.threads,
             )
