@@ -84,3 +84,26 @@ def test_start_up_loads_no_heavy_library_it_does_not_use(module, heavy):
     code = f"import sys, {module}; print(sorted(m for m in {heavy!r} if m in sys.modules))"
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert loaded.strip() == "[]"
+
+
+def test_train_epochs_alone_is_the_most_it_trains():
+    from surfclass.cli import epoch_limits
+
+    assert epoch_limits(None, None) == {"epochs": 150, "extend_epochs": 150}  # the paper's 150 (+150)
+    assert epoch_limits(5, None) == {"epochs": 5, "extend_epochs": 0}
+    assert epoch_limits(5, 3) == {"epochs": 5, "extend_epochs": 3} and epoch_limits(None, 0)["extend_epochs"] == 0
+
+
+def test_train_ensemble_prints_out_of_fold_validation(tmp_path):
+    source = write_borealtc_fixture(tmp_path / "src", runs_per_class=3, seconds=40)
+    work = str(tmp_path / "work")
+    assert run("prepare", "borealtc", "--source", str(source), "--workdir", work).exit_code == 0
+    args = ["train", "borealtc", "--model", "cnn", "--features", "set_1", "--chunk-seconds", "5", "--workdir", work]
+    result = run(*args, "--ensemble", "2", "--epochs", "2", "--threads", "1", "--json")
+    assert result.exit_code == 0, result.output
+    training = json.loads(result.stdout)["metrics"]["training"]
+    assert training["ensemble"] == 2 and [m["epochs"] for m in training["members"]] == [2, 2]
+    text = run(*args, "--ensemble", "2", "--epochs", "2", "--threads", "1")
+    assert text.exit_code == 0 and "(out of fold, 2 members)" in text.stdout and "(complete)" in text.stdout
+    refused = run(*args, "--model", "gbm", "--ensemble", "3")
+    assert refused.exit_code == 2 and "--ensemble trains deep models only" in refused.stderr

@@ -226,8 +226,13 @@ def train_command(
     split_seed: SplitSeedOption = 69,
     seq_len: Annotated[int | None, typer.Option(help="Window length in rows (default: the dataset's).")] = None,
     params: Annotated[Path | None, typer.Option(help="JSON/YAML file of hyper-parameters.")] = None,
-    epochs: Annotated[int, typer.Option(help="First round of epochs.")] = 150,
-    extend_epochs: Annotated[int, typer.Option(help="Extra epochs when still improving at the end.")] = 150,
+    epochs: Annotated[int | None, typer.Option(help="First round of epochs [default: 150].")] = None,
+    extend_epochs: Annotated[
+        int | None,
+        typer.Option(
+            help="Extra epochs when still improving at the end [default: 150 with the default --epochs, else 0]."
+        ),
+    ] = None,
     early_stopping: Annotated[int, typer.Option(help="Stop after this many epochs without a better monitor.")] = 20,
     batch_size: int | None = None,
     lr: float | None = None,
@@ -272,8 +277,7 @@ def train_command(
         split=SplitConfig(protocol=protocol, chunk_seconds=chunk_seconds, seed=split_seed),
         seq_len=seq_len,
         params=hyper,
-        epochs=epochs,
-        extend_epochs=extend_epochs,
+        **epoch_limits(epochs, extend_epochs),
         early_stopping=early_stopping,
         seed=seed,
         train_stride=train_stride,
@@ -296,6 +300,18 @@ def train_command(
         f"({protocol} protocol, split seed {split_seed}, seed {seed}); validation accuracy "
         f"{result.metrics['val']['accuracy']:.4f}" + (f" (out of fold, {ensemble} members)" if ensemble > 1 else "")
     )
+
+
+def epoch_limits(epochs: int | None, extend_epochs: int | None) -> dict[str, int]:
+    """`train`'s epochs: the paper's 150 (+150) by default; `--epochs N` alone trains at most N epochs."""
+    from surfclass.training.config import TrainConfig
+
+    if epochs is None:
+        return {
+            "epochs": TrainConfig.epochs,
+            "extend_epochs": TrainConfig.extend_epochs if extend_epochs is None else extend_epochs,
+        }
+    return {"epochs": epochs, "extend_epochs": 0 if extend_epochs is None else extend_epochs}
 
 
 @app.command("tune")

@@ -117,6 +117,25 @@ def is_deep(model: str) -> bool:
     return model in list_models()
 
 
+def cell_train_config(budget: Budget, cell: TrainConfig, rate: float) -> TrainConfig:
+    """A cell's training (its model, set, split, tuned length, parameters, lr and seed) on `budget`'s schedule,
+    stride and options; the deep models' options (resampling, clipping, ensembles) leave the baselines alone."""
+    deep = is_deep(cell.model)
+    return replace(
+        cell,
+        batch_size=budget.batch_size,
+        train_stride=budget.stride(rate),
+        resample_train=budget.resample_train and deep,
+        epochs=budget.epochs,
+        extend_epochs=budget.extend_epochs,
+        early_stopping=budget.early_stopping,
+        improving_window=budget.improving_window,
+        monitor=budget.monitor,
+        grad_clip=budget.grad_clip if deep else None,
+        ensemble=budget.ensemble if deep else 1,
+    )
+
+
 def make_plan(config: ReproduceConfig, prepared: PreparedDataset, reference: Reference | None) -> Plan:
     """Rows, columns and stage-1 sets; unknown names are a ConfigError that lists the valid ones."""
     definition = prepared.definition
@@ -410,26 +429,20 @@ class Reproduction:
             lr = params.pop("lr")
         runs = []
         for seed in range(self.config.seeds):
-            train_config = TrainConfig(
-                dataset=self.config.dataset,
-                model=model,
-                features=features,
-                split=self.config.split(protocol),
-                seq_len=seq_len,
-                params=params,
-                lr=lr,
-                batch_size=budget.batch_size,
-                train_stride=budget.stride(rate),
-                resample_train=budget.resample_train and is_deep(model),
-                epochs=budget.epochs,
-                extend_epochs=budget.extend_epochs,
-                early_stopping=budget.early_stopping,
-                improving_window=budget.improving_window,
-                monitor=budget.monitor,
-                grad_clip=budget.grad_clip if is_deep(model) else None,
-                ensemble=budget.ensemble if is_deep(model) else 1,
-                seed=seed,
-                threads=self.config.threads,
+            train_config = cell_train_config(
+                budget,
+                TrainConfig(
+                    dataset=self.config.dataset,
+                    model=model,
+                    features=features,
+                    split=self.config.split(protocol),
+                    seq_len=seq_len,
+                    params=params,
+                    lr=lr,
+                    seed=seed,
+                    threads=self.config.threads,
+                ),
+                rate,
             )
             started = time.perf_counter()
             result = train(train_config, self.workdir, resume=True, progress=False)

@@ -1,0 +1,134 @@
+"""Training-recipe knobs measured one by one on the tuned cells of a committed reproduction table.
+
+    python benchmarks/recipe.py --workdir WORK --table results/borealtc/table.json --models cnn \
+        --sets set_1,set_6 --seeds 0,1,2 --variants single,ensemble5,accuracy,ensemble5+accuracy \
+        --out results/ablations/borealtc-paper-cnn.json
+
+Each cell (model × feature set of `--protocol`) is trained again with the window length, hyper-parameters
+and learning rate its record in the table holds (tuned on the proxy split only) and on the table's budget
+schedule and stride (`surfclass.reproduce.runner.cell_train_config`), once per seed and variant. A variant
+is knobs joined by `+`: `single` (the cell as the table trained it), `ensembleK` (a cross-fitted ensemble of
+K members), `accuracy` (`--monitor val_accuracy`), `resampled` (`--resample-train`). Selection and early
+stopping use validation data only; the test uses every window once per run. Rows already in `--out` are
+kept, so the script resumes after an interruption; CPU seconds are the process's (one thread).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import statistics
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from surfclass.datasets.store import PreparedDataset
+from surfclass.io import read_json, write_json_atomic
+from surfclass.reproduce.budgets import Budget
+from surfclass.reproduce.runner import cell_train_config
+from surfclass.splits import SplitConfig
+from surfclass.training import TrainConfig, train
+
+
+def variant_changes(variant: str) -> dict[str, Any]:
+    """The TrainConfig fields a variant sets, e.g. `ensemble5+accuracy`."""
+    changes: dict[str, Any] = {}
+    for knob in variant.split("+"):
+        if knob == "single":
+            continue
+        if match := re.fullmatch(r"ensemble(\d+)", knob):
+            changes["ensemble"] = int(match.group(1))
+        elif knob == "accuracy":
+            changes["monitor"] = "val_accuracy"
+        elif knob == "resampled":
+            changes["resample_train"] = True
+        else:
+            raise SystemExit(f"unknown knob {knob!r} in variant {variant!r}")
+    return changes
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workdir", required=True, type=Path)
+    parser.add_argument("--table", required=True, type=Path)
+    parser.add_argument("--out", required=True, type=Path)
+    parser.add_argument("--protocol", default="paper")
+    parser.add_argument("--models", default="cnn")
+    parser.add_argument("--sets", default="set_1,set_2,set_3,set_4,set_5,set_6")
+    parser.add_argument("--seeds", default="0,1,2")
+    parser.add_argument("--variants", default="single,ensemble5")
+    args = parser.parse_args()
+    table = read_json(args.table)
+    budget = Budget(**table["budget"])
+    prepared = PreparedDataset.open(table["dataset"], args.workdir)
+    split = SplitConfig(protocol=args.protocol, chunk_seconds=table["chunk_seconds"], seed=table["split_seed"])
+    records = {(r["protocol"], r["model"], r["features"]): r for r in table["records"] if "features" in r}
+    rows = read_json(args.out) if args.out.is_file() else []
+    done = {(r["model"], r["features"], r["variant"], r["seed"]) for r in rows}
+    for model in args.models.split(","):
+        for features in args.sets.split(","):
+            record = records[(args.protocol, model, features)]
+            cell = TrainConfig(
+                dataset=table["dataset"],
+                model=model,
+                features=features,
+                split=split,
+                seq_len=record["seq_len"],
+                params=record["params"],
+                lr=record["lr"],
+                threads=1,
+            )
+            base = cell_train_config(budget, cell, prepared.view(record["view"]).rate)
+            for seed in [int(s) for s in args.seeds.split(",")]:
+                for variant in args.variants.split(","):
+                    if (model, features, variant, seed) in done:
+                        continue
+                    config = replace(base, seed=seed, **variant_changes(variant))
+                    wall, cpu = time.perf_counter(), time.process_time()
+                    metrics = train(config, workdir=args.workdir, progress=False).metrics
+                    rows.append(
+                        {
+                            "dataset": table["dataset"],
+                            "protocol": args.protocol,
+                            "budget": budget.key,
+                            "model": model,
+                            "features": features,
+                            "variant": variant,
+                            "seed": seed,
+                            "test_accuracy": metrics["test"]["accuracy"],
+                            "test_macro_f1": metrics["test"]["macro"]["f1"],
+                            "val_accuracy": metrics["val"]["accuracy"],
+                            "epochs": metrics["training"]["epochs"],
+                            "cpu_s": time.process_time() - cpu,
+                            "wall_s": time.perf_counter() - wall,
+                        }
+                    )
+                    args.out.parent.mkdir(parents=True, exist_ok=True)
+                    write_json_atomic(args.out, rows)
+                    print(json.dumps(rows[-1]), flush=True)
+    print(summary(rows))
+
+
+def summary(rows: list[dict[str, Any]]) -> str:
+    """Per model and set: each variant's mean ± std test accuracy over the seeds all variants share."""
+    variants = list(dict.fromkeys(r["variant"] for r in rows))
+    lines = [
+        "| model | set | seeds | " + " | ".join(variants) + " |",
+        "|---|---|---|" + "---|" * len(variants),
+    ]
+    for model, features in dict.fromkeys((r["model"], r["features"]) for r in rows):
+        pick = [r for r in rows if (r["model"], r["features"]) == (model, features)]
+        seeds = set.intersection(*({r["seed"] for r in pick if r["variant"] == v} for v in variants))
+        cells = []
+        for variant in variants:
+            values = [r["test_accuracy"] for r in pick if r["variant"] == variant and r["seed"] in seeds]
+            spread = statistics.stdev(values) if len(values) > 1 else 0.0
+            cells.append(f"{statistics.mean(values):.4f} ± {spread:.4f}" if values else "–")
+        lines.append(f"| {model} | {features} | {','.join(map(str, sorted(seeds)))} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    main()
