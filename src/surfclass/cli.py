@@ -248,6 +248,7 @@ def train_command(
     ensemble: Annotated[
         int, typer.Option(help="K > 1: a cross-fitted ensemble of K members, each validated on its own fold.")
     ] = 1,
+    folds: Annotated[int, typer.Option(help="kfold and runs-kfold protocols: the number of test folds.")] = 5,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
     resume: Annotated[bool, typer.Option(help="Continue an unfinished run from its last epoch.")] = False,
@@ -274,7 +275,7 @@ def train_command(
         dataset=dataset,
         model=model,
         features=features,
-        split=SplitConfig(protocol=protocol, chunk_seconds=chunk_seconds, seed=split_seed),
+        split=SplitConfig(protocol=protocol, chunk_seconds=chunk_seconds, seed=split_seed, folds=folds),
         seq_len=seq_len,
         params=hyper,
         **epoch_limits(epochs, extend_epochs),
@@ -289,6 +290,12 @@ def train_command(
         device=device,
         **training_keys,
     )
+    if config.split.cross_validated:
+        from surfclass.training.crossval import cross_validate
+
+        crossval = cross_validate(config, workdir=workdir, resume=resume, force=force, progress=not as_json)
+        print_crossval(crossval.path, crossval.result, as_json)
+        return
     result = train(config, workdir=workdir, resume=resume, force=force, progress=not as_json)
     test = result.metrics["test"]
     if as_json:
@@ -299,6 +306,30 @@ def train_command(
         f"test accuracy {test['accuracy']:.4f}, macro F1 {test['macro']['f1']:.4f} on {test['windows']} windows "
         f"({protocol} protocol, split seed {split_seed}, seed {seed}); validation accuracy "
         f"{result.metrics['val']['accuracy']:.4f}" + (f" (out of fold, {ensemble} members)" if ensemble > 1 else "")
+    )
+
+
+def print_crossval(path: Path, result: dict[str, Any], as_json: bool) -> None:
+    """The pooled figures of a cross-validation: accuracy with its interval, macro F1, folds and votes."""
+    if as_json:
+        print_json({"crossval": str(path), **result})
+        return
+    pooled, mean, spread = result["pooled"], result["fold_mean"], result["fold_std"]
+    low, high = pooled["intervals"]["accuracy"]
+    console.print(f"cross-validation {path} ({result['protocol']}, {result['folds']} folds)")
+    console.print(
+        f"pooled test accuracy {pooled['accuracy']:.4f} (95 % interval over chunks {low:.4f} … {high:.4f}), macro F1"
+        f" {pooled['macro']['f1']:.4f} on {pooled['windows']} windows; per fold {mean['test_accuracy']:.4f}"
+        f" ± {spread['test_accuracy']:.4f}"
+    )
+    votes = pooled["voting"]
+    spans = ", ".join(
+        f"{name} {span['accuracy']:.4f}" if span["windows"] else f"{name} – (chunks too short)"
+        for name, span in votes["span"].items()
+    )
+    console.print(
+        f"chunk votes: majority {votes['chunk']['majority']:.4f}, mean probability"
+        f" {votes['chunk']['mean_probability']:.4f} ({votes['chunk']['chunks']} chunks); spans: {spans}"
     )
 
 

@@ -77,7 +77,7 @@ def test_run_directory_and_metrics_match_the_deep_runs(baseline_run):
 def test_bundle_holds_no_pickle(baseline_run):
     files = {p.name for p in baseline_run.path.iterdir()}
     state = {"minirocket": {"model.safetensors"}, "gbm": {"lightgbm.txt"}}[baseline_run.path.name.split("-")[0]]
-    assert files == {"bundle.json", "config.json", "metrics.json", "confusion.png", *state}
+    assert files == {"bundle.json", "config.json", "metrics.json", "confusion.png", "test_predictions.parquet", *state}
     for path in baseline_run.path.iterdir():
         assert not path.read_bytes().startswith(b"\x80"), f"{path.name} looks like a pickle"
 

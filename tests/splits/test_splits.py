@@ -111,8 +111,8 @@ def test_too_few_chunks_for_a_stratified_split(tmp_path):
 
 
 def test_bad_config_and_role():
-    with pytest.raises(ConfigError, match="unknown protocol 'kfold'"):
-        SplitConfig(protocol="kfold")
+    with pytest.raises(ConfigError, match="unknown protocol 'loso'"):
+        SplitConfig(protocol="loso")
     with pytest.raises(ConfigError, match="test_fraction must be between 0 and 1"):
         SplitConfig(test_fraction=1.5)
     assert "proxy_val" in ROLES
@@ -165,3 +165,39 @@ def test_cross_fit_configs_are_named_keyed_and_checked():
 def test_too_few_units_of_a_class_for_the_folds(borealtc):
     with pytest.raises(DataError, match=r"class '\w+' has only \d+ non-test runs in view 'pro'; 20 stratified folds"):
         make_split(borealtc, "pro", SplitConfig(protocol="runs", val_folds=20))
+
+
+@pytest.mark.parametrize("protocol", ["kfold", "runs-kfold"])
+def test_kfold_tests_every_row_once_stratified_and_grouped(borealtc, protocol):
+    configs = SplitConfig(protocol=protocol, chunk_seconds=5.0).test_fold_configs()
+    assert [c.fold for c in configs] == [0, 1, 2, 3, 4] and configs[2].tag == "test2of5-chunk5s"
+    view = borealtc.view("pro")
+    tested = np.zeros(len(view.frame), dtype=int)
+    for config in configs:
+        split = make_split(borealtc, "pro", config)
+        for role in ("train", "val"):
+            assert not np.intersect1d(split.rows("test"), split.rows(role)).size
+        tested[split.rows("test")] += 1
+        chunks = split.chunks
+        test_share = chunks[chunks["subset"] == "test"].groupby("label").size()
+        assert len(test_share) == len(borealtc.classes)  # every class in every test fold
+        if protocol == "runs-kfold":
+            assert chunks.groupby("run")["subset"].nunique().max() == 1  # no run in two subsets
+            runs = {r: set(view.run[split.rows(r)]) for r in ("train", "val", "test")}
+            assert not runs["train"] & runs["test"] and not runs["val"] & runs["test"]
+        else:
+            share = (chunks["subset"] == "test").mean()
+            assert share == pytest.approx(0.2, abs=0.02)
+        proxy = chunks[chunks["proxy"] != ""]
+        assert (proxy["subset"] != "test").all()
+    assert (tested == 1).all()  # every row is tested exactly once across the folds
+
+
+def test_kfold_options_are_checked_and_keys_of_other_protocols_stay():
+    assert "folds" not in SplitConfig().to_dict() and SplitConfig(protocol="kfold").to_dict()["folds"] == 5
+    with pytest.raises(ConfigError, match="folds and fold apply to the kfold and runs-kfold protocols, not 'paper'"):
+        SplitConfig(folds=3)
+    with pytest.raises(ConfigError, match="fold must be in 0 … 2, got 3"):
+        SplitConfig(protocol="kfold", folds=3, fold=3)
+    with pytest.raises(ConfigError, match="protocol 'runs' has no test folds"):
+        SplitConfig(protocol="runs").test_fold_configs()

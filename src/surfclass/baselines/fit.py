@@ -19,6 +19,7 @@ from surfclass.baselines import baseline_module
 from surfclass.baselines.base import BaselineModel
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
+from surfclass.evaluation.chunks import write_predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.plots import plot_confusion
 from surfclass.inference.bundle import BUNDLE_FILE, FORMAT_VERSION, library_versions
@@ -36,9 +37,12 @@ SEQ_LEN_OF = "cnn"
 LIBRARIES = {"minirocket": ("aeon", "numba"), "gbm": ("lightgbm",)}
 
 
-def role_metrics(model: BaselineModel, windows: WindowSet, classes: list[str]) -> dict[str, Any]:
+def probabilities_of(model: BaselineModel, windows: WindowSet) -> np.ndarray:
+    return np.concatenate([model.probabilities(x) for x, _ in windows.batches(BATCH_SIZE)])
+
+
+def role_metrics(windows: WindowSet, probabilities: np.ndarray, classes: list[str]) -> dict[str, Any]:
     """Cross-entropy of the predicted probabilities and the classification metrics of one role's windows."""
-    probabilities = np.concatenate([model.probabilities(x) for x, _ in windows.batches(BATCH_SIZE)])
     picked = probabilities[np.arange(len(windows)), windows.labels]
     loss = float(-np.log(np.clip(picked, 1e-12, None)).mean())
     return {"loss": loss, **classification_metrics(windows.labels, probabilities.argmax(axis=1), classes)}
@@ -68,7 +72,8 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
             train, data.windows["val"], list(data.features.columns), len(classes), params, config.seed, config.threads
         )
     seconds = time.perf_counter() - started
-    metrics = {role: role_metrics(model, data.windows[role], classes) for role in ("val", "test")}
+    probabilities = {role: probabilities_of(model, data.windows[role]) for role in ("val", "test")}
+    metrics = {role: role_metrics(data.windows[role], probabilities[role], classes) for role in ("val", "test")}
     metrics["training"] = {
         **model.summary(),
         "best_val_loss": metrics["val"]["loss"],
@@ -78,6 +83,7 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
         "train_windows": len(train),
     }
     title = f"{config.dataset} {config.features} {config.model} ({config.split.protocol} protocol)"
+    write_predictions(run_dir, data.windows["test"], probabilities["test"], classes)
     plot_confusion(metrics["test"]["confusion"], classes, run_dir / "confusion.png", title)
     write_json_atomic(run_dir / "metrics.json", metrics)
     meta = bundle_meta(config, prepared, data, params, metrics)

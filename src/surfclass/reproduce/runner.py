@@ -33,7 +33,7 @@ from surfclass.paths import resolve_workdir
 from surfclass.reproduce.budgets import Budget
 from surfclass.reproduce.provenance import stamp
 from surfclass.reproduce.reference import Reference, reference_for
-from surfclass.splits import PROTOCOLS, SplitConfig
+from surfclass.splits import KFOLD_PROTOCOLS, PROTOCOLS, SplitConfig
 from surfclass.training.config import TrainConfig
 from surfclass.training.trainer import train
 from surfclass.tuning import TuneConfig, finished_trial_seconds, tune
@@ -65,9 +65,15 @@ class ReproduceConfig:
             raise ConfigError(f"seeds must be >= 1, got {self.seeds}")
         if self.workers < 1:
             raise ConfigError(f"workers must be >= 1, got {self.workers}")
-        unknown = [p for p in self.protocols if p not in PROTOCOLS]
+        tables = [p for p in PROTOCOLS if p not in KFOLD_PROTOCOLS]
+        unknown = [p for p in self.protocols if p not in tables]
         if unknown or not self.protocols:
-            raise ConfigError(f"unknown protocol(s) {unknown}; expected some of {', '.join(PROTOCOLS)}")
+            cross = (
+                " (cross-validate one cell with `surfclass train --protocol kfold`)"
+                if set(unknown) & set(KFOLD_PROTOCOLS)
+                else ""
+            )
+            raise ConfigError(f"unknown protocol(s) {unknown}; expected some of {', '.join(tables)}{cross}")
 
     def split(self, protocol: str) -> SplitConfig:
         return SplitConfig(protocol=protocol, chunk_seconds=self.chunk_seconds, seed=self.split_seed)

@@ -8,7 +8,12 @@ Protocols
 - ``runs``: whole runs go to test, validation and train, stratified by class; no run is shared.
   The tuning proxy is the train / validation split itself.
 
-Cross-fitting (``val_folds`` K > 0, either protocol): the non-test chunks (or runs) are cut into K
+- ``kfold`` / ``runs-kfold``: cross-validation. The chunks of every run (``kfold``) or the whole runs
+  (``runs-kfold``) are cut into ``folds`` stratified folds; test is fold ``fold`` and validation a
+  stratified ``val_fraction`` of the rest, so the ``folds`` splits of ``test_fold_configs`` test every
+  chunk (or run) exactly once. The tuning proxy is drawn as in ``paper`` (chunks) or ``runs``.
+
+Cross-fitting (``val_folds`` K > 0, any protocol): the non-test chunks (or runs) are cut into K
 stratified folds; validation is fold ``val_fold`` and train the other K − 1, so the K splits of
 ``cross_fit_configs`` validate every non-test window once and share one test set.
 
@@ -30,7 +35,9 @@ from surfclass.datasets.store import PreparedDataset, View
 from surfclass.errors import ConfigError, DataError
 from surfclass.io import read_json, sha256_json, write_json_atomic
 
-PROTOCOLS = ("paper", "runs")
+PROTOCOLS = ("paper", "runs", "kfold", "runs-kfold")
+#: the cross-validation protocols: test is one of `folds` stratified folds
+KFOLD_PROTOCOLS = ("kfold", "runs-kfold")
 ROLES = ("train", "val", "test", "proxy_train", "proxy_val")
 
 
@@ -50,6 +57,9 @@ class SplitConfig:
     #: (or runs) instead of a `val_fraction` of them; 0 = off
     val_folds: int = 0
     val_fold: int = 0
+    #: kfold protocols: the number of folds and the one tested
+    folds: int = 5
+    fold: int = 0
 
     def __post_init__(self) -> None:
         if self.protocol not in PROTOCOLS:
@@ -68,13 +78,39 @@ class SplitConfig:
             raise ConfigError(f"val_folds must be 0 (off) or at least 2, got {self.val_folds}")
         if not 0 <= self.val_fold < max(self.val_folds, 1):
             raise ConfigError(f"val_fold must be in 0 … {max(self.val_folds - 1, 0)}, got {self.val_fold}")
+        if self.folds < 2:
+            raise ConfigError(f"folds must be at least 2, got {self.folds}")
+        if not 0 <= self.fold < self.folds:
+            raise ConfigError(f"fold must be in 0 … {self.folds - 1}, got {self.fold}")
+        if self.protocol not in KFOLD_PROTOCOLS and (self.folds, self.fold) != (5, 0):
+            raise ConfigError(
+                f"folds and fold apply to the {' and '.join(KFOLD_PROTOCOLS)} protocols, not {self.protocol!r}"
+            )
+
+    @property
+    def cross_validated(self) -> bool:
+        """Whether the test set is one fold of a cross-validation (`kfold`, `runs-kfold`)."""
+        return self.protocol in KFOLD_PROTOCOLS
+
+    @property
+    def by_runs(self) -> bool:
+        """Whether whole runs (not chunks) are assigned to subsets."""
+        return self.protocol in ("runs", "runs-kfold")
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as a dict; the cross-fitting fields only when on, so keys of other splits stay as they were."""
         raw = asdict(self)
         if not self.val_folds:
             del raw["val_folds"], raw["val_fold"]
+        if not self.cross_validated:
+            del raw["folds"], raw["fold"]
         return raw
+
+    def test_fold_configs(self) -> list[SplitConfig]:
+        """The `folds` splits of a cross-validation: each fold tested once."""
+        if not self.cross_validated:
+            raise ConfigError(f"protocol {self.protocol!r} has no test folds; use {' or '.join(KFOLD_PROTOCOLS)}")
+        return [replace(self, fold=fold) for fold in range(self.folds)]
 
     def cross_fit_configs(self, folds: int) -> list[SplitConfig]:
         """The `folds` splits of a cross-fitted ensemble: the same test set, validation on each fold in turn."""
@@ -86,13 +122,17 @@ class SplitConfig:
         `seed7`, plus a hash when other fields differ): what keeps studies and records of splits apart."""
         default = SplitConfig(protocol=self.protocol)
         parts = []
+        if self.cross_validated:
+            parts.append(f"test{self.fold}of{self.folds}")
         if self.chunk_seconds != default.chunk_seconds:
             parts.append(f"chunk{self.chunk_seconds:g}s")
         if self.seed != default.seed:
             parts.append(f"seed{self.seed}")
         if self.val_folds:
             parts.append(f"fold{self.val_fold}of{self.val_folds}")
-        plain = replace(self, chunk_seconds=default.chunk_seconds, seed=default.seed, val_folds=0, val_fold=0)
+        plain = replace(
+            self, chunk_seconds=default.chunk_seconds, seed=default.seed, val_folds=0, val_fold=0, fold=default.fold
+        )
         if plain != default:
             parts.append(sha256_json(self.to_dict())[:8])
         return "-".join(parts)
@@ -232,7 +272,7 @@ def stratified_folds(
     for code, count in enumerate(counts):
         if 0 < count < folds:
             raise DataError(
-                f"class {classes[code]!r} has only {count} non-test {what} in view {view!r}; {folds} stratified "
+                f"class {classes[code]!r} has only {count} {what} in view {view!r}; {folds} stratified "
                 f"folds need at least {folds} per class (use fewer folds or shorter chunks)"
             )
     from sklearn.model_selection import StratifiedKFold  # local: keeps `import surfclass` light
@@ -249,7 +289,7 @@ def make_split(prepared: PreparedDataset, view_name: str, config: SplitConfig) -
     view = prepared.view(view_name)
     classes = prepared.classes
     common = {"classes": classes, "view": view_name}
-    if config.protocol == "paper":
+    if not config.by_runs:
         chunk_rows = round(config.chunk_seconds * view.rate)
         if chunk_rows < 1:
             raise ConfigError(f"chunk_seconds {config.chunk_seconds} is shorter than one row at {view.rate:g} Hz")
@@ -264,20 +304,26 @@ def make_split(prepared: PreparedDataset, view_name: str, config: SplitConfig) -
         labels = np.array([label_of[i] for i in items], dtype=np.int64)
         return stratified_pick(items, labels, fraction, config.seed, what=what, **common)
 
-    development, test = pick(units, config.test_fraction)
+    def fold(items: np.ndarray, folds: int, index: int, kind: str) -> tuple[np.ndarray, np.ndarray]:
+        labels = np.array([label_of[i] for i in items], dtype=np.int64)
+        fold_of = stratified_folds(items, labels, folds, config.seed, what=kind, **common)
+        return items[fold_of != index], items[fold_of == index]
+
+    if config.cross_validated:
+        development, test = fold(units, config.folds, config.fold, what)
+    else:
+        development, test = pick(units, config.test_fraction)
     if config.val_folds:
-        labels = np.array([label_of[i] for i in development], dtype=np.int64)
-        fold_of = stratified_folds(development, labels, config.val_folds, config.seed, what=what, **common)
-        train, val = development[fold_of != config.val_fold], development[fold_of == config.val_fold]
+        train, val = fold(development, config.val_folds, config.val_fold, f"non-test {what}")
     else:
         train, val = pick(development, config.val_fraction)
-    if config.protocol == "paper":
+    if not config.by_runs:
         proxy = development if config.proxy_fraction >= 1 else pick(development, config.proxy_fraction)[1]
         proxy_train, proxy_val = pick(proxy, config.proxy_val_fraction)
     else:
         proxy_train, proxy_val = train, val
 
-    key = units if config.protocol == "paper" else chunks["run"].to_numpy()
+    key = units if not config.by_runs else chunks["run"].to_numpy()
     subset = np.full(len(chunks), "", dtype=object)
     for name, members in (("train", train), ("val", val), ("test", test)):
         subset[np.isin(key, members)] = name

@@ -70,6 +70,18 @@ def run_epoch(
     return total / max(seen, 1), np.concatenate(predictions) if predictions else np.empty(0, np.int64)
 
 
+@torch.no_grad()
+def predict_probabilities(model: nn.Module, windows: Windows, batch_size: int, device: torch.device) -> np.ndarray:
+    """Class probabilities (windows, classes) of `windows`, in window order."""
+    model.eval()
+    parts = []
+    for x, _ in windows.batches(batch_size):
+        with autocast(device):
+            logits = model(torch.from_numpy(x).to(device))
+        parts.append(torch.softmax(logits.float(), dim=-1).cpu().numpy())
+    return np.concatenate(parts)
+
+
 def extended_limit(config: TrainConfig, epoch: int, max_epochs: int, best_epoch: int) -> int:
     """The epoch limit after `epoch`: one extension by `extend_epochs` when the first round ends while the
     monitored metric is still improving (its best fell within the last `improving_window` epochs)."""

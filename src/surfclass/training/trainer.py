@@ -23,6 +23,7 @@ from surfclass import __version__
 from surfclass.baselines import is_baseline
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
+from surfclass.evaluation.chunks import write_predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.plots import plot_confusion, plot_curves
 from surfclass.inference.bundle import BUNDLE_FILE, save_bundle
@@ -39,7 +40,7 @@ from surfclass.training.checkpoint import (
 )
 from surfclass.training.config import TrainConfig
 from surfclass.training.data import ScaledData, WindowData, scaled_data, window_data
-from surfclass.training.fit import FitState, Fitter, fit, pick_device, run_epoch
+from surfclass.training.fit import FitState, Fitter, fit, pick_device, predict_probabilities, run_epoch
 from surfclass.windows import Windows
 
 CONFIG_FILE = "config.json"
@@ -267,7 +268,10 @@ def finish_run(
     title: str,
     status: str,
 ) -> RunResult:
-    """Write the confusion plot, metrics.json and the bundle (last: it marks the run complete)."""
+    """Write the test predictions, the confusion plot, metrics.json and the bundle (last: it marks the run complete)."""
+    test = data.windows["test"]
+    probabilities = predict_probabilities(model, test, config.batch_size, pick_device(config.device))
+    write_predictions(run_dir, test, probabilities, prepared.classes)
     plot_confusion(metrics["test"]["confusion"], prepared.classes, run_dir / "confusion.png", title)
     write_json_atomic(run_dir / "metrics.json", metrics)
     save_bundle(run_dir, model.cpu(), bundle_meta(config, prepared, data, config.resolved_params(), metrics))

@@ -1,0 +1,100 @@
+"""Cross-validation: every window tested once, folds pooled into one result, the CLI, and a spec dataset end to end."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from surfclass.cli import app
+from surfclass.datasets.store import PreparedDataset, prepare
+from surfclass.errors import ConfigError
+from surfclass.evaluation.chunks import read_predictions
+from surfclass.splits import SplitConfig, get_split
+from surfclass.training import TrainConfig
+from surfclass.training.crossval import CROSSVAL_FILE, cross_validate
+from surfclass.training.data import window_data
+from tests.datasets.borealtc_fixtures import write_borealtc_fixture
+
+REPO = Path(__file__).resolve().parents[2]
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    root = tmp_path_factory.mktemp("crossval")
+    source = write_borealtc_fixture(root / "src", runs_per_class=3, seconds=40)
+    prepare("borealtc", source=source, workdir=root / "work", progress=False)
+    return root / "work"
+
+
+@pytest.mark.parametrize("protocol", ["kfold", "runs-kfold"])
+def test_every_window_is_tested_once_and_the_folds_pool(workdir, protocol):
+    # three runs per class: a runs-kfold fold keeps two for training and validation, so validation takes half
+    split = SplitConfig(protocol=protocol, chunk_seconds=5.0, folds=3, val_fraction=0.2 if protocol == "kfold" else 0.5)
+    config = TrainConfig(
+        dataset="borealtc", model="cnn", features="set_1", split=split, epochs=2, extend_epochs=0, threads=1
+    )
+    result = cross_validate(config, workdir=workdir, progress=False)
+    prepared = PreparedDataset.open("borealtc", workdir)
+    starts = np.concatenate([read_predictions(path)["start"].to_numpy() for path in result.folds])
+    seq_len = json.loads((result.folds[0] / "bundle.json").read_text())["seq_len"]
+    every = window_data(prepared, "set_1", split, seq_len, roles=("test",)).windows["test"]  # fold 0's windows …
+    view = prepared.view("pro")
+    all_chunks = get_split(prepared, "pro", split).chunks
+    lengths = all_chunks["stop"] - all_chunks["start"]
+    expected = int(np.maximum(lengths - seq_len + 1, 0).sum())
+    assert len(starts) == len(set(starts)) == expected  # … and all folds together: every window of every chunk once
+    assert set(every.starts) <= set(starts)
+    pooled = result.result["pooled"]
+    assert pooled["windows"] == expected and len(result.result["per_fold"]) == 3
+    assert sum(f["test_windows"] for f in result.result["per_fold"]) == expected
+    folds = [json.loads((path / "metrics.json").read_text())["test"]["confusion"] for path in result.folds]
+    assert pooled["confusion"] == np.sum(folds, axis=0).tolist()
+    low, high = pooled["intervals"]["accuracy"]
+    assert low <= pooled["accuracy"] <= high
+    assert set(pooled["voting"]["span"]) == {"1s", "2s", "5s"}
+    assert pooled["voting"]["chunk"]["chunks"] == int((lengths >= seq_len).sum())
+    if protocol == "runs-kfold":  # no run in two subsets of any fold
+        for fold in split.test_fold_configs():
+            chunks = get_split(prepared, "pro", fold).chunks
+            assert chunks.groupby("run")["subset"].nunique().max() == 1
+    assert (result.path / CROSSVAL_FILE).is_file() and (result.path / "confusion.png").stat().st_size > 0
+    assert len(view.run_ids) == 15
+    again = cross_validate(config, workdir=workdir, progress=False)  # finished folds are reused
+    assert again.result == result.result
+
+
+def test_cross_validation_needs_a_kfold_protocol(workdir):
+    with pytest.raises(ConfigError, match="cross-validation needs the kfold or runs-kfold protocol, not 'paper'"):
+        cross_validate(TrainConfig(dataset="borealtc", model="cnn", features="set_1"), workdir=workdir)
+
+
+def test_example_robot_cross_validates_end_to_end(tmp_path):
+    subprocess.run(
+        [
+            sys.executable,
+            str(REPO / "examples" / "make_example_logs.py"),
+            str(tmp_path / "logs"),
+            "--runs",
+            "4",
+            "--seconds",
+            "40",
+        ],
+        check=True,
+        capture_output=True,
+    )
+    spec = tmp_path / "my_robot.yaml"
+    spec.write_text((REPO / "examples" / "my_robot.yaml").read_text())
+    work = str(tmp_path / "work")
+    prepared = runner.invoke(app, ["prepare", "--spec", str(spec), "--workdir", work])
+    assert prepared.exit_code == 0, prepared.output
+    args = ["train", "my-robot", "--model", "cnn", "--features", "energy_imu", "--protocol", "kfold", "--folds", "3"]
+    result = runner.invoke(app, [*args, "--chunk-seconds", "5", "--epochs", "2", "--threads", "1", "--workdir", work])
+    assert result.exit_code == 0, result.output
+    assert "pooled test accuracy" in result.stdout and "chunk votes: majority" in result.stdout
+    refused = runner.invoke(app, [*args[:6], "--protocol", "paper", "--folds", "3", "--workdir", work])
+    assert refused.exit_code == 2 and "folds and fold apply to the kfold and runs-kfold protocols" in refused.stderr
