@@ -8,7 +8,8 @@ Each cell (model × feature set of `--protocol`) is trained again with the windo
 and learning rate its record in the table holds (tuned on the proxy split only) and on the table's budget
 schedule and stride (`surfclass.reproduce.runner.cell_train_config`), once per seed and variant. A variant
 is knobs joined by `+`: `single` (the cell as the table trained it), `ensembleK` (a cross-fitted ensemble of
-K members), `accuracy` (`--monitor val_accuracy`), `resampled` (`--resample-train`). Selection and early
+K members), `accuracy` (`--monitor val_accuracy`), `resampled` (`--resample-train`), `gapS` (a guard gap of
+S seconds, `--gap-seconds`). Selection and early
 stopping use validation data only; the test uses every window once per run. Rows already in `--out` are
 kept, so the script resumes after an interruption; CPU seconds are the process's (one thread).
 """
@@ -44,6 +45,8 @@ def variant_changes(variant: str) -> dict[str, Any]:
             changes["monitor"] = "val_accuracy"
         elif knob == "resampled":
             changes["resample_train"] = True
+        elif match := re.fullmatch(r"gap(\d+(?:\.\d+)?)", knob):
+            changes["gap_seconds"] = float(match.group(1))
         else:
             raise SystemExit(f"unknown knob {knob!r} in variant {variant!r}")
     return changes
@@ -85,7 +88,13 @@ def main() -> None:
                 for variant in args.variants.split(","):
                     if (model, features, variant, seed) in done:
                         continue
-                    config = replace(base, seed=seed, **variant_changes(variant))
+                    changes = variant_changes(variant)
+                    gap = (
+                        {"split": replace(base.split, gap_seconds=changes.pop("gap_seconds"))}
+                        if "gap_seconds" in changes
+                        else {}
+                    )
+                    config = replace(base, seed=seed, **changes, **gap)
                     wall, cpu = time.perf_counter(), time.process_time()
                     metrics = train(config, workdir=args.workdir, progress=False).metrics
                     rows.append(

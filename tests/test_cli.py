@@ -107,3 +107,18 @@ def test_train_ensemble_prints_out_of_fold_validation(tmp_path):
     assert text.exit_code == 0 and "(out of fold, 2 members)" in text.stdout and "(complete)" in text.stdout
     refused = run(*args, "--model", "gbm", "--ensemble", "3")
     assert refused.exit_code == 2 and "--ensemble trains deep models only" in refused.stderr
+
+
+def test_split_reports_chunks_too_short_for_the_window(tmp_path):
+    source = write_borealtc_fixture(tmp_path / "src", runs_per_class=3, seconds=40)
+    work = str(tmp_path / "work")
+    assert run("prepare", "borealtc", "--source", str(source), "--workdir", work).exit_code == 0
+    args = ["split", "borealtc", "--view", "pro", "--chunk-seconds", "5", "--workdir", work]
+    result = run(*args, "--seq-len", "20", "--json")
+    assert result.exit_code == 0, result.output
+    subsets = json.loads(result.stdout)["subsets"]
+    assert {"chunks", "rows", "windows", "short"} == set(subsets["train"]["ice"])
+    text = run(*args, "--seq-len", "20")
+    assert "hold no window of 20 rows" in text.stdout
+    folds = json.loads(run(*args, "--protocol", "kfold", "--folds", "3", "--fold", "2", "--json").stdout)
+    assert folds["config"]["folds"] == 3 and folds["config"]["fold"] == 2

@@ -39,6 +39,9 @@ FeaturesOption = Annotated[str, typer.Option(help="Feature set (see `surfclass i
 ProtocolOption = Annotated[str, typer.Option(help=f"Split protocol: {', '.join(PROTOCOLS)}.")]
 ChunkSecondsOption = Annotated[float, typer.Option(help="Chunk duration of the paper protocol (s).")]
 SplitSeedOption = Annotated[int, typer.Option(help="Seed of the split.")]
+GapSecondsOption = Annotated[
+    float, typer.Option(help="Guard gap: drop the first seconds of a chunk that follows one of another subset.")
+]
 GradClipOption = Annotated[
     float | None, typer.Option(help="Rescale each step's gradients to at most this L2 norm (default: no clipping).")
 ]
@@ -163,8 +166,13 @@ def split_command(
     test_fraction: float = 0.2,
     val_fraction: Annotated[float, typer.Option(help="Validation share of the non-test part.")] = 0.2,
     proxy_fraction: Annotated[float, typer.Option(help="Tuning proxy share of the non-test part (paper).")] = 0.4,
-    gap_seconds: Annotated[float, typer.Option(help="Guard gap between chunks of different subsets.")] = 0.0,
+    gap_seconds: GapSecondsOption = 0.0,
     seed: int = 69,
+    folds: Annotated[int, typer.Option(help="kfold and runs-kfold: the number of test folds.")] = 5,
+    fold: Annotated[int, typer.Option(help="kfold and runs-kfold: the fold tested.")] = 0,
+    seq_len: Annotated[
+        int | None, typer.Option(help="Also count the windows of this length and the chunks too short for one.")
+    ] = None,
     workdir: WorkdirOption = None,
     as_json: JsonOption = False,
 ) -> None:
@@ -180,9 +188,11 @@ def split_command(
         proxy_fraction=proxy_fraction,
         gap_seconds=gap_seconds,
         seed=seed,
+        folds=folds,
+        fold=fold,
     )
     split = get_split(prepared, view, config)
-    summary = split.summary(prepared.classes)
+    summary = split.summary(prepared.classes, seq_len)
     if as_json:
         print_json(
             {
@@ -195,10 +205,19 @@ def split_command(
         )
         return
     console.print(f"split {split.key} of {dataset}/{view} saved in {split_path(prepared, split)}")
-    table = Table("subset", *prepared.classes, title=f"{protocol} protocol: chunks (rows) per class")
+    what = "chunks (rows)" if seq_len is None else f"chunks (rows) / windows of {seq_len} rows, chunks too short"
+    table = Table("subset", *prepared.classes, title=f"{protocol} protocol: {what} per class")
     for role, per_class in summary.items():
-        table.add_row(role, *(f"{e['chunks']} ({e['rows']})" for e in per_class.values()))
+        cells = [f"{e['chunks']} ({e['rows']})" for e in per_class.values()]
+        if seq_len is not None:
+            cells = [f"{c} / {e['windows']}, {e['short']}" for c, e in zip(cells, per_class.values(), strict=True)]
+        table.add_row(role, *cells)
     console.print(table)
+    short = sum(e.get("short", 0) for per_class in summary.values() for e in per_class.values())
+    if short:
+        console.print(
+            f"{short} chunk(s) hold no window of {seq_len} rows: they are split but never trained or tested on"
+        )
 
 
 def read_params(path: Path | None) -> dict[str, Any]:
@@ -224,6 +243,7 @@ def train_command(
     protocol: ProtocolOption = "paper",
     chunk_seconds: ChunkSecondsOption = 10.0,
     split_seed: SplitSeedOption = 69,
+    gap_seconds: GapSecondsOption = 0.0,
     seq_len: Annotated[int | None, typer.Option(help="Window length in rows (default: the dataset's).")] = None,
     params: Annotated[Path | None, typer.Option(help="JSON/YAML file of hyper-parameters.")] = None,
     epochs: Annotated[int | None, typer.Option(help="First round of epochs [default: 150].")] = None,
@@ -275,7 +295,9 @@ def train_command(
         dataset=dataset,
         model=model,
         features=features,
-        split=SplitConfig(protocol=protocol, chunk_seconds=chunk_seconds, seed=split_seed, folds=folds),
+        split=SplitConfig(
+            protocol=protocol, chunk_seconds=chunk_seconds, seed=split_seed, folds=folds, gap_seconds=gap_seconds
+        ),
         seq_len=seq_len,
         params=hyper,
         **epoch_limits(epochs, extend_epochs),
@@ -356,6 +378,7 @@ def tune_command(
     protocol: ProtocolOption = "paper",
     chunk_seconds: ChunkSecondsOption = 10.0,
     split_seed: SplitSeedOption = 69,
+    gap_seconds: GapSecondsOption = 0.0,
     trials: Annotated[int, typer.Option(help="Finished trials the study should hold.")] = 80,
     epochs: Annotated[int, typer.Option(help="Epoch budget per trial (Hyperband max resource).")] = 20,
     batch_size: int = 256,
@@ -380,7 +403,7 @@ def tune_command(
         features=features,
         stage=stage,
         seq_len=seq_len,
-        split=SplitConfig(protocol=protocol, chunk_seconds=chunk_seconds, seed=split_seed),
+        split=SplitConfig(protocol=protocol, chunk_seconds=chunk_seconds, seed=split_seed, gap_seconds=gap_seconds),
         trials=trials,
         epochs=epochs,
         batch_size=batch_size,
@@ -457,6 +480,7 @@ def reproduce_command(
     results: Annotated[Path, typer.Option(help="Folder of the tables and plots.")] = Path("results"),
     chunk_seconds: ChunkSecondsOption = 10.0,
     split_seed: SplitSeedOption = 69,
+    gap_seconds: GapSecondsOption = 0.0,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads (per worker).")] = None,
     jobs: Annotated[int, typer.Option(help="Tuning worker processes per study.")] = 1,
     workers: Annotated[int, typer.Option(help="Processes computing chains (protocol, model, view) at once.")] = 1,
@@ -489,6 +513,7 @@ def reproduce_command(
         feature_sets=split_list(sets),
         chunk_seconds=chunk_seconds,
         split_seed=split_seed,
+        gap_seconds=gap_seconds,
         threads=threads,
         jobs=jobs,
         workers=workers,

@@ -528,7 +528,12 @@ def test_a_resampling_reproduction_takes_only_the_baseline_cells_of_a_plain_tabl
         (
             {"split_seed": 7},
             ConfigError,
-            r"has seeds, split seed and chunk seconds \(2, 7, 4\.0\); this .* \(2, 69, 4\.0\)",
+            r"has seeds, split seed, chunk and gap seconds \(2, 7, 4\.0, 0\.0\); this .* \(2, 69, 4\.0, 0\.0\)",
+        ),
+        (
+            {"gap_seconds": 1.0},
+            ConfigError,
+            r"has seeds, split seed, chunk and gap seconds \(2, 69, 4\.0, 1\.0\); this .* \(2, 69, 4\.0, 0\.0\)",
         ),
         ({"dataset": "kedzierski-4w"}, ConfigError, r"old\.json is a table of 'kedzierski-4w', not of 'borealtc'"),
         ({"budget": {"name": "tiny", "width": 3}}, DataError, r"the table's budget is not a budget"),

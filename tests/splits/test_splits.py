@@ -201,3 +201,23 @@ def test_kfold_options_are_checked_and_keys_of_other_protocols_stay():
         SplitConfig(protocol="kfold", folds=3, fold=3)
     with pytest.raises(ConfigError, match="protocol 'runs' has no test folds"):
         SplitConfig(protocol="runs").test_fold_configs()
+
+
+def test_summary_counts_windows_and_the_chunks_too_short_for_one(borealtc):
+    split = make_split(borealtc, "pro", SplitConfig(chunk_seconds=5.0))
+    summary = split.summary(borealtc.classes, seq_len=20)  # 5-s chunks at 6.5 Hz: 32 rows, the last of a run fewer
+    for role in ("train", "val", "test"):
+        segments = split.segments(role)
+        lengths = segments[:, 1] - segments[:, 0]
+        assert sum(e["short"] for e in summary[role].values()) == int((lengths < 20).sum())
+        assert sum(e["windows"] for e in summary[role].values()) == int(np.maximum(lengths - 19, 0).sum())
+    assert sum(e["short"] for r in ("train", "val", "test") for e in summary[r].values()) > 0
+    assert "short" not in split.summary(borealtc.classes)["train"]["ice"]
+
+
+def test_the_guard_gap_is_part_of_a_runs_identity():
+    from surfclass.training import TrainConfig
+
+    plain = TrainConfig(dataset="borealtc", model="cnn", features="set_1")
+    gapped = TrainConfig(dataset="borealtc", model="cnn", features="set_1", split=SplitConfig(gap_seconds=1.0))
+    assert plain.run_name() != gapped.run_name() and gapped.split.tag != ""

@@ -100,6 +100,7 @@ def header(
         "seeds": config.seeds,
         "split_seed": config.split_seed,
         "chunk_seconds": config.chunk_seconds,
+        "gap_seconds": config.gap_seconds,
         "data_fingerprint": reproduction.prepared.fingerprint,
         "surfclass_version": __version__,
         "commit": git_commit(),
@@ -150,8 +151,10 @@ def protocol_section(reproduction: Reproduction, protocol: str, rows: list[dict[
     cell = {(r["features"], r["model"]): r for r in rows}
     head = ["Feature set", *(MODEL_TITLES.get(m, m) for m in deep), "Mean", "Best"]
     head += [f"{MODEL_TITLES.get(m, m)} (time)" for m in baselines]
+    gap = reproduction.config.gap_seconds
+    gap_text = f" A guard gap drops the first {gap:g} s of a chunk that follows one of another subset." if gap else ""
     lines = [f"## {protocol} protocol", "", PROTOCOL_TEXT[protocol].format(
-        chunk=reproduction.config.chunk_seconds, seed=reproduction.config.split_seed), ""]  # fmt: skip
+        chunk=reproduction.config.chunk_seconds, seed=reproduction.config.split_seed) + gap_text, ""]  # fmt: skip
     if with_paper:
         lines += ["Each cell: our test accuracy (the paper's value).", ""]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]

@@ -56,6 +56,7 @@ class ReproduceConfig:
     feature_sets: tuple[str, ...] | None = None  # default: the paper table's rows, else every feature set
     chunk_seconds: float = 10.0
     split_seed: int = 69
+    gap_seconds: float = 0.0
     threads: int | None = None
     jobs: int = 1  # tuning worker processes per study
     workers: int = 1  # processes computing different chains (protocol, model, view) at once
@@ -76,7 +77,9 @@ class ReproduceConfig:
             raise ConfigError(f"unknown protocol(s) {unknown}; expected some of {', '.join(tables)}{cross}")
 
     def split(self, protocol: str) -> SplitConfig:
-        return SplitConfig(protocol=protocol, chunk_seconds=self.chunk_seconds, seed=self.split_seed)
+        return SplitConfig(
+            protocol=protocol, chunk_seconds=self.chunk_seconds, seed=self.split_seed, gap_seconds=self.gap_seconds
+        )
 
 
 def read_record(path: Path, *keys: str) -> dict[str, Any]:
@@ -338,10 +341,12 @@ class Reproduction:
                 f"{config.dataset} has {self.prepared.fingerprint[:12]}); prepare the same source and options",
                 file=path,
             )
-        ours = (config.seeds, config.split_seed, config.chunk_seconds)
-        theirs = (table["seeds"], table["split_seed"], table["chunk_seconds"])
+        ours = (config.seeds, config.split_seed, config.chunk_seconds, config.gap_seconds)
+        theirs = (table["seeds"], table["split_seed"], table["chunk_seconds"], table.get("gap_seconds", 0.0))
         if theirs != ours:
-            raise ConfigError(f"{path} has seeds, split seed and chunk seconds {theirs}; this reproduction uses {ours}")
+            raise ConfigError(
+                f"{path} has seeds, split seed, chunk and gap seconds {theirs}; this reproduction uses {ours}"
+            )
         try:
             budget = Budget(**table["budget"])
         except TypeError as error:

@@ -182,8 +182,9 @@ class Split:
             return np.empty(0, dtype=np.int64)
         return np.concatenate([np.arange(a, b) for a, b in segments])
 
-    def summary(self, classes: list[str]) -> dict[str, dict[str, dict[str, int]]]:
-        """Chunks and rows per role and class."""
+    def summary(self, classes: list[str], seq_len: int | None = None) -> dict[str, dict[str, dict[str, int]]]:
+        """Chunks and rows per role and class; with `seq_len`, also the windows of that length and the chunks
+        too short to hold one (`short`), which are counted among the chunks but give no window."""
         out: dict[str, dict[str, dict[str, int]]] = {}
         chunk_labels = self.chunks["label"].to_numpy()
         starts = self.chunks["start"].to_numpy()
@@ -191,10 +192,14 @@ class Split:
             segments = self.segments(role)
             labels = chunk_labels[np.searchsorted(starts, segments[:, 0], side="right") - 1]
             lengths = segments[:, 1] - segments[:, 0]
-            out[role] = {
-                c: {"chunks": int((labels == k).sum()), "rows": int(lengths[labels == k].sum())}
-                for k, c in enumerate(classes)
-            }
+            out[role] = {}
+            for k, c in enumerate(classes):
+                mine = lengths[labels == k]
+                entry = {"chunks": len(mine), "rows": int(mine.sum())}
+                if seq_len is not None:
+                    entry["windows"] = int(np.maximum(mine - seq_len + 1, 0).sum())
+                    entry["short"] = int((mine < seq_len).sum())
+                out[role][c] = entry
         return out
 
     def to_dict(self) -> dict[str, Any]:
