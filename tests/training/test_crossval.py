@@ -52,8 +52,11 @@ def test_every_window_is_tested_once_and_the_folds_pool(workdir, protocol):
     pooled = result.result["pooled"]
     assert pooled["windows"] == expected and len(result.result["per_fold"]) == 3
     assert sum(f["test_windows"] for f in result.result["per_fold"]) == expected
-    folds = [json.loads((path / "metrics.json").read_text())["test"]["confusion"] for path in result.folds]
-    assert pooled["confusion"] == np.sum(folds, axis=0).tolist()
+    tests = [json.loads((path / "metrics.json").read_text())["test"] for path in result.folds]
+    assert pooled["confusion"] == np.sum([t["confusion"] for t in tests], axis=0).tolist()
+    for test in tests:  # every run reports its own interval over its test chunks and its votes
+        assert test["intervals"]["accuracy"][0] <= test["accuracy"] <= test["intervals"]["accuracy"][1]
+        assert test["voting"]["chunk"]["chunks"] < pooled["voting"]["chunk"]["chunks"]
     low, high = pooled["intervals"]["accuracy"]
     assert low <= pooled["accuracy"] <= high
     assert set(pooled["voting"]["span"]) == {"1s", "2s", "5s"}

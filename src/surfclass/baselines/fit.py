@@ -19,7 +19,7 @@ from surfclass.baselines import baseline_module
 from surfclass.baselines.base import BaselineModel
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
-from surfclass.evaluation.chunks import write_predictions
+from surfclass.evaluation.chunks import assign_chunks, chunk_report, predictions_frame, write_predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.plots import plot_confusion
 from surfclass.inference.bundle import BUNDLE_FILE, FORMAT_VERSION, library_versions
@@ -83,7 +83,10 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
         "train_windows": len(train),
     }
     title = f"{config.dataset} {config.features} {config.model} ({config.split.protocol} protocol)"
-    write_predictions(run_dir, data.windows["test"], probabilities["test"], classes)
+    predictions = predictions_frame(data.windows["test"], probabilities["test"], classes)
+    write_predictions(run_dir, predictions)
+    chunked = assign_chunks(predictions, data.split.chunks, seq_len)
+    metrics["test"].update(chunk_report(chunked, len(classes), data.view.rate))
     plot_confusion(metrics["test"]["confusion"], classes, run_dir / "confusion.png", title)
     write_json_atomic(run_dir / "metrics.json", metrics)
     meta = bundle_meta(config, prepared, data, params, metrics)

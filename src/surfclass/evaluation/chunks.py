@@ -22,9 +22,9 @@ SPANS_SECONDS = (1.0, 2.0, 5.0)
 BOOTSTRAP_SAMPLES = 1000
 
 
-def write_predictions(run_dir: Path, windows: WindowSet, probabilities: np.ndarray, classes: list[str]) -> Path:
-    """Write the test windows' predictions (atomically) to `run_dir/test_predictions.parquet`."""
-    frame = pd.DataFrame(
+def predictions_frame(windows: WindowSet, probabilities: np.ndarray, classes: list[str]) -> pd.DataFrame:
+    """One row per window: start row, label, predicted class and `p_<class>` probabilities."""
+    return pd.DataFrame(
         {
             "start": windows.starts,
             "label": windows.labels,
@@ -32,9 +32,13 @@ def write_predictions(run_dir: Path, windows: WindowSet, probabilities: np.ndarr
             **{f"p_{name}": probabilities[:, k].astype(np.float32) for k, name in enumerate(classes)},
         }
     )
+
+
+def write_predictions(run_dir: Path, predictions: pd.DataFrame) -> Path:
+    """Write test predictions (atomically) to `run_dir/test_predictions.parquet`."""
     path = run_dir / PREDICTIONS_FILE
     with replacing(path, ".parquet") as tmp:
-        frame.to_parquet(tmp, index=False)
+        predictions.to_parquet(tmp, index=False)
     return path
 
 
@@ -136,3 +140,8 @@ def bootstrap_intervals(
         "accuracy": np.percentile(accuracy, tails).tolist(),
         "macro_f1": np.percentile(macro_f1, tails).tolist(),
     }
+
+
+def chunk_report(predictions: pd.DataFrame, num_classes: int, rate: float) -> dict[str, Any]:
+    """Bootstrap intervals over chunks and the votes of chunk-assigned test predictions."""
+    return {"intervals": bootstrap_intervals(predictions, num_classes), "voting": voting(predictions, rate)}

@@ -18,7 +18,7 @@ import pandas as pd
 
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
-from surfclass.evaluation.chunks import assign_chunks, bootstrap_intervals, read_predictions, voting
+from surfclass.evaluation.chunks import assign_chunks, chunk_report, read_predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.plots import plot_confusion
 from surfclass.inference.bundle import BUNDLE_FILE
@@ -86,11 +86,7 @@ def cross_validate(
         "folds": config.split.folds,
         "split": replace(config.split, fold=0).to_dict(),
         "seed": config.seed,
-        "pooled": {
-            **metrics,
-            "intervals": bootstrap_intervals(pooled, len(classes)),
-            "voting": voting(pooled, view.rate),
-        },
+        "pooled": {**metrics, **chunk_report(pooled, len(classes), view.rate)},
         "per_fold": per_fold,
         "fold_mean": {key: statistics.fmean(f[key] for f in per_fold) for key in ("test_accuracy", "test_macro_f1")},
         "fold_std": {key: statistics.stdev(f[key] for f in per_fold) for key in ("test_accuracy", "test_macro_f1")},

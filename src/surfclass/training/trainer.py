@@ -23,7 +23,7 @@ from surfclass import __version__
 from surfclass.baselines import is_baseline
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
-from surfclass.evaluation.chunks import write_predictions
+from surfclass.evaluation.chunks import assign_chunks, chunk_report, predictions_frame, write_predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.plots import plot_confusion, plot_curves
 from surfclass.inference.bundle import BUNDLE_FILE, save_bundle
@@ -271,7 +271,10 @@ def finish_run(
     """Write the test predictions, the confusion plot, metrics.json and the bundle (last: it marks the run complete)."""
     test = data.windows["test"]
     probabilities = predict_probabilities(model, test, config.batch_size, pick_device(config.device))
-    write_predictions(run_dir, test, probabilities, prepared.classes)
+    predictions = predictions_frame(test, probabilities, prepared.classes)
+    write_predictions(run_dir, predictions)
+    chunked = assign_chunks(predictions, data.split.chunks, data.seq_len)
+    metrics["test"].update(chunk_report(chunked, len(prepared.classes), data.view.rate))
     plot_confusion(metrics["test"]["confusion"], prepared.classes, run_dir / "confusion.png", title)
     write_json_atomic(run_dir / "metrics.json", metrics)
     save_bundle(run_dir, model.cpu(), bundle_meta(config, prepared, data, config.resolved_params(), metrics))
