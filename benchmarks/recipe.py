@@ -9,7 +9,8 @@ and learning rate its record in the table holds (tuned on the proxy split only) 
 schedule and stride (`surfclass.reproduce.runner.cell_train_config`), once per seed and variant. A variant
 is knobs joined by `+`: `single` (the cell as the table trained it), `ensembleK` (a cross-fitted ensemble of
 K members), `accuracy` (`--monitor val_accuracy`), `resampled` (`--resample-train`), `gapS` (a guard gap of
-S seconds, `--gap-seconds`). Selection and early
+S seconds, `--gap-seconds`), and cross-validation: `kfold` or `runs-kfold` (pooled over the folds), `foldsK`,
+`chunkS` (chunk seconds). The table's tuned cell of `--protocol` is used for every variant. Selection and early
 stopping use validation data only; the test uses every window once per run. Rows already in `--out` are
 kept, so the script resumes after an interruption; CPU seconds are the process's (one thread).
 """
@@ -31,25 +32,60 @@ from surfclass.reproduce.budgets import Budget
 from surfclass.reproduce.runner import cell_train_config
 from surfclass.splits import SplitConfig
 from surfclass.training import TrainConfig, train
+from surfclass.training.crossval import cross_validate
 
 
-def variant_changes(variant: str) -> dict[str, Any]:
-    """The TrainConfig fields a variant sets, e.g. `ensemble5+accuracy`."""
-    changes: dict[str, Any] = {}
+def variant_changes(variant: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The TrainConfig and SplitConfig fields a variant sets, e.g. `ensemble5+accuracy` or `kfold+chunk5`."""
+    train_changes: dict[str, Any] = {}
+    split_changes: dict[str, Any] = {}
     for knob in variant.split("+"):
+        number = re.fullmatch(r"([a-z-]+?)(\d+(?:\.\d+)?)?", knob)
+        name, value = (number.group(1), number.group(2)) if number else (knob, None)
         if knob == "single":
             continue
-        if match := re.fullmatch(r"ensemble(\d+)", knob):
-            changes["ensemble"] = int(match.group(1))
+        if name == "ensemble" and value:
+            train_changes["ensemble"] = int(value)
         elif knob == "accuracy":
-            changes["monitor"] = "val_accuracy"
+            train_changes["monitor"] = "val_accuracy"
         elif knob == "resampled":
-            changes["resample_train"] = True
-        elif match := re.fullmatch(r"gap(\d+(?:\.\d+)?)", knob):
-            changes["gap_seconds"] = float(match.group(1))
+            train_changes["resample_train"] = True
+        elif name == "gap" and value:
+            split_changes["gap_seconds"] = float(value)
+        elif knob in ("kfold", "runs-kfold"):
+            split_changes["protocol"] = knob
+        elif name == "folds" and value:
+            split_changes["folds"] = int(value)
+        elif name == "chunk" and value:
+            split_changes["chunk_seconds"] = float(value)
         else:
             raise SystemExit(f"unknown knob {knob!r} in variant {variant!r}")
-    return changes
+    return train_changes, split_changes
+
+
+def run_variant(config: TrainConfig, workdir: Path) -> dict[str, Any]:
+    """Train one variant (cross-validated under a kfold protocol); its test figures."""
+    if config.split.cross_validated:
+        pooled = cross_validate(config, workdir=workdir, progress=False).result
+        figures = pooled["pooled"]
+        return {
+            "test_accuracy": figures["accuracy"],
+            "test_macro_f1": figures["macro"]["f1"],
+            "test_interval": figures["intervals"]["accuracy"],
+            "fold_accuracy_mean": pooled["fold_mean"]["test_accuracy"],
+            "fold_accuracy_std": pooled["fold_std"]["test_accuracy"],
+            "chunk_vote_accuracy": figures["voting"]["chunk"]["mean_probability"],
+            "val_accuracy": statistics.fmean(f["val_accuracy"] for f in pooled["per_fold"]),
+            "epochs": None,
+        }
+    metrics = train(config, workdir=workdir, progress=False).metrics
+    return {
+        "test_accuracy": metrics["test"]["accuracy"],
+        "test_macro_f1": metrics["test"]["macro"]["f1"],
+        "test_interval": metrics["test"]["intervals"]["accuracy"],
+        "val_accuracy": metrics["val"]["accuracy"],
+        "epochs": metrics["training"]["epochs"],
+    }
 
 
 def main() -> None:
@@ -88,28 +124,20 @@ def main() -> None:
                 for variant in args.variants.split(","):
                     if (model, features, variant, seed) in done:
                         continue
-                    changes = variant_changes(variant)
-                    gap = (
-                        {"split": replace(base.split, gap_seconds=changes.pop("gap_seconds"))}
-                        if "gap_seconds" in changes
-                        else {}
-                    )
-                    config = replace(base, seed=seed, **changes, **gap)
+                    train_changes, split_changes = variant_changes(variant)
+                    config = replace(base, seed=seed, split=replace(base.split, **split_changes), **train_changes)
                     wall, cpu = time.perf_counter(), time.process_time()
-                    metrics = train(config, workdir=args.workdir, progress=False).metrics
+                    figures = run_variant(config, args.workdir)
                     rows.append(
                         {
                             "dataset": table["dataset"],
-                            "protocol": args.protocol,
+                            "protocol": config.split.protocol,
                             "budget": budget.key,
                             "model": model,
                             "features": features,
                             "variant": variant,
                             "seed": seed,
-                            "test_accuracy": metrics["test"]["accuracy"],
-                            "test_macro_f1": metrics["test"]["macro"]["f1"],
-                            "val_accuracy": metrics["val"]["accuracy"],
-                            "epochs": metrics["training"]["epochs"],
+                            **figures,
                             "cpu_s": time.process_time() - cpu,
                             "wall_s": time.perf_counter() - wall,
                         }
