@@ -13,6 +13,7 @@ S seconds, `--gap-seconds`), and cross-validation: `kfold` or `runs-kfold` (pool
 `chunkS` (chunk seconds). The table's tuned cell of `--protocol` is used for every variant. Selection and early
 stopping use validation data only; the test uses every window once per run. Rows already in `--out` are
 kept, so the script resumes after an interruption; CPU seconds are the process's (one thread).
+`--summarize FILE ...` prints the mean ± std table of result files together.
 """
 
 from __future__ import annotations
@@ -90,15 +91,21 @@ def run_variant(config: TrainConfig, workdir: Path) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--workdir", required=True, type=Path)
-    parser.add_argument("--table", required=True, type=Path)
-    parser.add_argument("--out", required=True, type=Path)
+    parser.add_argument("--summarize", nargs="+", type=Path, help="only print the summary of these result files")
+    parser.add_argument("--workdir", type=Path)
+    parser.add_argument("--table", type=Path)
+    parser.add_argument("--out", type=Path)
     parser.add_argument("--protocol", default="paper")
     parser.add_argument("--models", default="cnn")
     parser.add_argument("--sets", default="set_1,set_2,set_3,set_4,set_5,set_6")
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--variants", default="single,ensemble5")
     args = parser.parse_args()
+    if args.summarize:
+        print(summary([row for path in args.summarize for row in read_json(path)]))
+        return
+    if not (args.workdir and args.table and args.out):
+        parser.error("--workdir, --table and --out are required unless --summarize is given")
     table = read_json(args.table)
     budget = Budget(**table["budget"])
     prepared = PreparedDataset.open(table["dataset"], args.workdir)
@@ -149,21 +156,24 @@ def main() -> None:
 
 
 def summary(rows: list[dict[str, Any]]) -> str:
-    """Per model and set: each variant's mean ± std test accuracy over the seeds all variants share."""
+    """Per cell (dataset, budget, model, set): each variant's mean ± std test accuracy over the seeds all its
+    variants share."""
     variants = list(dict.fromkeys(r["variant"] for r in rows))
     lines = [
-        "| model | set | seeds | " + " | ".join(variants) + " |",
-        "|---|---|---|" + "---|" * len(variants),
+        "| dataset | budget | model | set | seeds | " + " | ".join(variants) + " |",
+        "|---|---|---|---|---|" + "---|" * len(variants),
     ]
-    for model, features in dict.fromkeys((r["model"], r["features"]) for r in rows):
-        pick = [r for r in rows if (r["model"], r["features"]) == (model, features)]
-        seeds = set.intersection(*({r["seed"] for r in pick if r["variant"] == v} for v in variants))
-        cells = []
+    cells = dict.fromkeys((r["dataset"], r["budget"], r["model"], r["features"]) for r in rows)
+    for cell in cells:
+        pick = [r for r in rows if (r["dataset"], r["budget"], r["model"], r["features"]) == cell]
+        present = [v for v in variants if any(r["variant"] == v for r in pick)]
+        seeds = set.intersection(*({r["seed"] for r in pick if r["variant"] == v} for v in present))
+        texts = []
         for variant in variants:
             values = [r["test_accuracy"] for r in pick if r["variant"] == variant and r["seed"] in seeds]
-            spread = statistics.stdev(values) if len(values) > 1 else 0.0
-            cells.append(f"{statistics.mean(values):.4f} ± {spread:.4f}" if values else "–")
-        lines.append(f"| {model} | {features} | {','.join(map(str, sorted(seeds)))} | " + " | ".join(cells) + " |")
+            spread = f" ± {statistics.stdev(values):.4f}" if len(values) > 1 else ""
+            texts.append(f"{statistics.fmean(values):.4f}{spread}" if values else "–")
+        lines.append(f"| {' | '.join(cell)} | {','.join(map(str, sorted(seeds)))} | " + " | ".join(texts) + " |")
     return "\n".join(lines)
 
 
