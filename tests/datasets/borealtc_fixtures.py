@@ -47,3 +47,12 @@ def write_borealtc_fixture(
         mixed.to_csv(root / "MIXED" / "pro_00.csv", index=False)
     (root / "README.md").write_text("fixture\n")
     return root
+
+
+def prepared_borealtc_fixture(root: Path, runs_per_class: int = 3, seconds: float = 40.0) -> Path:
+    """The fixture written under `root/src` and prepared into `root/work`; returns the work directory."""
+    from surfclass.datasets.store import prepare
+
+    source = write_borealtc_fixture(root / "src", runs_per_class=runs_per_class, seconds=seconds)
+    prepare("borealtc", source=source, workdir=root / "work", progress=False)
+    return root / "work"

@@ -9,7 +9,6 @@ import pytest
 from typer.testing import CliRunner
 
 from surfclass.cli import app
-from surfclass.datasets.store import prepare
 from surfclass.errors import ConfigError, DataError
 from surfclass.reproduce import BUDGETS, Budget, ReproduceConfig, Reproduction, get_budget, reproduce, write_report
 from surfclass.reproduce.provenance import computed_at, git_commit, machine
@@ -18,17 +17,14 @@ from surfclass.reproduce.report import accuracy_text, computed_at_text, goals, s
 from surfclass.reproduce.runner import read_record
 from surfclass.training.config import TrainConfig
 from surfclass.training.trainer import run_directory
-from tests.datasets.borealtc_fixtures import write_borealtc_fixture
+from tests.datasets.borealtc_fixtures import prepared_borealtc_fixture
 
 TINY = Budget("tiny", 2, 3, 2, 3, 3, 0, 3, 3, 1.0)
 
 
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory):
-    root = tmp_path_factory.mktemp("reproduce")
-    source = write_borealtc_fixture(root / "src", runs_per_class=7, seconds=10)
-    prepare("borealtc", source=source, workdir=root / "work", progress=False)
-    return root / "work"
+    return prepared_borealtc_fixture(tmp_path_factory.mktemp("reproduce"), runs_per_class=7, seconds=10)
 
 
 def finished_config() -> ReproduceConfig:

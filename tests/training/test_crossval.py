@@ -10,14 +10,14 @@ import pytest
 from typer.testing import CliRunner
 
 from surfclass.cli import app
-from surfclass.datasets.store import PreparedDataset, prepare
+from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.evaluation.chunks import read_predictions
 from surfclass.splits import SplitConfig, get_split
 from surfclass.training import TrainConfig
 from surfclass.training.crossval import CROSSVAL_FILE, cross_validate
 from surfclass.training.data import window_data
-from tests.datasets.borealtc_fixtures import write_borealtc_fixture
+from tests.datasets.borealtc_fixtures import prepared_borealtc_fixture
 
 REPO = Path(__file__).resolve().parents[2]
 runner = CliRunner()
@@ -25,10 +25,7 @@ runner = CliRunner()
 
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory):
-    root = tmp_path_factory.mktemp("crossval")
-    source = write_borealtc_fixture(root / "src", runs_per_class=3, seconds=40)
-    prepare("borealtc", source=source, workdir=root / "work", progress=False)
-    return root / "work"
+    return prepared_borealtc_fixture(tmp_path_factory.mktemp("crossval"))
 
 
 @pytest.mark.parametrize("protocol", ["kfold", "runs-kfold"])

@@ -11,7 +11,7 @@ import torch
 from safetensors.torch import load_file
 
 import surfclass
-from surfclass.datasets.store import PreparedDataset, prepare
+from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.inference import WEIGHTS_FILE
@@ -21,7 +21,7 @@ from surfclass.splits import SplitConfig
 from surfclass.training import TrainConfig, train
 from surfclass.training.data import scaled_data, window_data
 from surfclass.training.fit import FitState, Fitter, fit
-from tests.datasets.borealtc_fixtures import write_borealtc_fixture
+from tests.datasets.borealtc_fixtures import prepared_borealtc_fixture
 
 K = 3
 CONFIG = TrainConfig(
@@ -43,10 +43,7 @@ CONFIG = TrainConfig(
 
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory):
-    root = tmp_path_factory.mktemp("ensemble")
-    source = write_borealtc_fixture(root / "src", runs_per_class=3, seconds=40)
-    prepare("borealtc", source=source, workdir=root / "work", progress=False)
-    return root / "work"
+    return prepared_borealtc_fixture(tmp_path_factory.mktemp("ensemble"))
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,6 @@ import torch
 from safetensors.torch import load_file
 
 import surfclass
-from surfclass.datasets.store import prepare
 from surfclass.errors import ConfigError
 from surfclass.evaluation.evaluate import evaluate_bundle
 from surfclass.inference import WEIGHTS_FILE
@@ -24,15 +23,12 @@ from surfclass.training import TrainConfig, train
 from surfclass.training.data import window_data
 from surfclass.training.fit import FitState, extended_limit, improves, run_epoch, stops_early
 from surfclass.windows import WindowSet
-from tests.datasets.borealtc_fixtures import write_borealtc_fixture
+from tests.datasets.borealtc_fixtures import prepared_borealtc_fixture
 
 
 @pytest.fixture(scope="module")
 def fixture_workdir(tmp_path_factory):
-    root = tmp_path_factory.mktemp("train")
-    source = write_borealtc_fixture(root / "src", runs_per_class=3, seconds=40)
-    prepare("borealtc", source=source, workdir=root / "work", progress=False)
-    return root / "work"
+    return prepared_borealtc_fixture(tmp_path_factory.mktemp("train"))
 
 
 @pytest.mark.parametrize("model", ["rnn", "cnn", "transformer", "mamba"])
