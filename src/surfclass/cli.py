@@ -806,11 +806,43 @@ def bench_train_command(
     after_minirocket: Annotated[
         bool, typer.Option(help="Time every case again after a MiniRocket fit in the same process.")
     ] = False,
+    members: Annotated[
+        list[int] | None,
+        typer.Option(help="Ensemble sizes K: K models one after another against K batched as one (repeatable)."),
+    ] = None,
     workdir: WorkdirOption = None,
     as_json: JsonOption = False,
 ) -> None:
     """Training samples/s per model on BorealTC imu (set_6, L=80) and pro (set_1, L=8) windows."""
-    from surfclass.bench.train import bench_train
+    from surfclass.bench.train import bench_members, bench_train
+
+    if members:
+        rows = bench_members(
+            PreparedDataset.open(dataset, workdir),
+            tuple(members),
+            models=models,
+            batch_size=(batch_size or [256])[0],
+            threads=threads,
+            seconds=seconds,
+        )
+        if as_json:
+            print_json(rows)
+            return
+        table = Table("view", "L", "model", "K", "one by one", "batched", "ratio", title="ensemble members, samples/s")
+        for r in rows:
+            batched = f"{r['batched_samples_per_s']:.0f}" if r["batched_samples_per_s"] else "–"
+            ratio = f"{r['ratio']:.2f}" if r["ratio"] else r["note"][:40]
+            table.add_row(
+                r["view"],
+                str(r["seq_len"]),
+                r["model"],
+                str(r["members"]),
+                f"{r['separate_samples_per_s']:.0f}",
+                batched,
+                ratio,
+            )
+        console.print(table)
+        return
 
     rows = bench_train(
         PreparedDataset.open(dataset, workdir),

@@ -80,3 +80,23 @@ def test_bench_prepare_times_a_fresh_prepare_and_the_unchanged_rerun(source_root
     (row,) = json.loads(result.stdout)
     assert row["dataset"] == "borealtc" and row["runs"] == 15 and row["rerun_status"] == "up-to-date"
     assert row["rows"]["imu"] == 15 * 6001 and row["prepare_s"] > 0 and row["rerun_unchanged_s"] > 0
+
+
+def test_bench_train_members_times_one_by_one_against_batched(workdir):
+    args = ["bench", "train", "--workdir", str(workdir), "--threads", "1", "--batch-size", "16", "--seconds", "0.1"]
+    result = runner.invoke(
+        app, [*args, "--model", "cnn", "--model", "rnn", "--members", "1", "--members", "3", "--json"]
+    )
+    assert result.exit_code == 0, result.output
+    rows = json.loads(result.stdout)
+    assert [(r["feature_set"], r["model"], r["members"]) for r in rows] == [
+        (s, m, k) for s, _ in DEFAULT_CASES for m in ("cnn", "rnn") for k in (1, 3)
+    ]
+    for r in rows:
+        assert r["separate_samples_per_s"] > 0 and r["batch_size"] == 16
+        if r["model"] == "cnn":
+            assert r["ratio"] == pytest.approx(r["batched_samples_per_s"] / r["separate_samples_per_s"])
+        else:  # torch.func.vmap has no batching rule for the GRU
+            assert r["batched_samples_per_s"] is None and "gru" in r["note"]
+    table = runner.invoke(app, [*args, "--model", "cnn", "--members", "2"])
+    assert table.exit_code == 0 and "ensemble members, samples/s" in table.stdout

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import copy
+import itertools
 import time
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -14,6 +17,7 @@ from surfclass.errors import ConfigError
 from surfclass.models import create_model, list_models
 from surfclass.splits import SplitConfig
 from surfclass.training.data import WindowData, window_data
+from surfclass.windows import Windows
 
 DEFAULT_CASES = (("set_6", 80), ("set_1", 8))
 
@@ -75,6 +79,39 @@ def _fit_minirocket(data: WindowData, threads: int) -> str:
     return minirocket.use_numba_threading_layer()
 
 
+def endless_batches(windows: Windows, batch_size: int, seed: int = 0) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Shuffled full batches of `windows`, epoch after epoch (each epoch its own shuffle)."""
+    for epoch in itertools.count(seed):
+        yield from windows.batches(batch_size, shuffle=True, seed=epoch, drop_last=True)
+
+
+def samples_per_second(step: Callable[[], int], seconds: float) -> float:
+    """Samples/s of repeated `step()` calls (each returns how many samples it trained) over about `seconds`;
+    the first call warms up allocations and kernels and is not timed."""
+    step()
+    began, samples = time.perf_counter(), 0
+    while time.perf_counter() - began < seconds:
+        samples += step()
+    return samples / (time.perf_counter() - began)
+
+
+def training_step(
+    model: nn.Module, optimizer: torch.optim.Optimizer, batches: Iterator[tuple[np.ndarray, np.ndarray]]
+) -> Callable[[], int]:
+    """One training step (forward, cross-entropy, backward, optimizer step) on the next batch; returns its size."""
+    loss_fn = nn.CrossEntropyLoss()
+
+    def step() -> int:
+        x, y = next(batches)
+        loss = loss_fn(model(torch.from_numpy(x)), torch.from_numpy(y))
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        return len(y)
+
+    return step
+
+
 def _time_case(
     prepared: PreparedDataset,
     feature_set: str,
@@ -90,22 +127,8 @@ def _time_case(
         torch.manual_seed(0)
         model = create_model(name, len(data.features.columns), len(prepared.classes), data.seq_len)
         optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
-        loss_fn = nn.CrossEntropyLoss()
         for batch_size in batch_sizes:
-            samples, began, steps = 0, None, 0
-            for x, y in windows.batches(batch_size, shuffle=True, seed=steps, drop_last=True):
-                loss = loss_fn(model(torch.from_numpy(x)), torch.from_numpy(y))
-                optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                optimizer.step()
-                steps += 1
-                if began is None:  # the first step warms up allocations and kernels
-                    began = time.perf_counter()
-                    continue
-                samples += len(y)
-                if time.perf_counter() - began >= seconds:
-                    break
-            elapsed = time.perf_counter() - began
+            rate = samples_per_second(training_step(model, optimizer, endless_batches(windows, batch_size)), seconds)
             rows.append(
                 {
                     "dataset": prepared.name,
@@ -117,8 +140,85 @@ def _time_case(
                     "batch_size": batch_size,
                     "threads": threads,
                     "train_windows": len(windows),
-                    "samples_per_s": samples / elapsed,
-                    "epoch_s": len(windows) / (samples / elapsed),
+                    "samples_per_s": rate,
+                    "epoch_s": len(windows) / rate,
                 }
             )
     return rows
+
+
+def bench_members(
+    prepared: PreparedDataset,
+    members: tuple[int, ...] = (1, 4, 8),
+    cases: tuple[tuple[str, int], ...] = DEFAULT_CASES,
+    models: list[str] | None = None,
+    batch_size: int = 256,
+    threads: int = 2,
+    seconds: float = 3.0,
+) -> list[dict[str, Any]]:
+    """Samples/s of K models (the members of an ensemble) trained one after another, each step on its own
+    batch, against the same K trained as one model batched over members with torch.func (`stack_module_state`
+    + `vmap`, one AdamW over the stacked weights): one row per case, model and K."""
+    torch.set_num_threads(threads)
+    rows = []
+    for feature_set, seq_len in cases:
+        data = window_data(prepared, feature_set, SplitConfig(), seq_len, roles=("train",))
+        windows = data.windows["train"]
+        for name in models or list_models():
+            for count in members:
+                torch.manual_seed(0)
+                shape = (len(data.features.columns), len(prepared.classes), seq_len)
+                ensemble = [create_model(name, *shape) for _ in range(count)]
+                streams = [endless_batches(windows, batch_size, seed=1000 * k) for k in range(count)]
+                steps = [
+                    training_step(m, torch.optim.AdamW(m.parameters(), lr=1e-3), s)
+                    for m, s in zip(ensemble, streams, strict=True)
+                ]
+                separate = samples_per_second(lambda steps=steps: sum(step() for step in steps), seconds)
+                try:
+                    batched = samples_per_second(vmapped_step(ensemble, streams), seconds)
+                    note = ""
+                except RuntimeError as error:  # an operator without a batching rule (e.g. aten::gru)
+                    batched, note = None, str(error).strip().splitlines()[0]
+                rows.append(
+                    {
+                        "feature_set": feature_set,
+                        "view": data.view.name,
+                        "seq_len": seq_len,
+                        "model": name,
+                        "members": count,
+                        "batch_size": batch_size,
+                        "threads": threads,
+                        "separate_samples_per_s": separate,
+                        "batched_samples_per_s": batched,
+                        "ratio": batched / separate if batched else None,
+                        "note": note,
+                    }
+                )
+    return rows
+
+
+def vmapped_step(
+    ensemble: list[nn.Module], streams: list[Iterator[tuple[np.ndarray, np.ndarray]]]
+) -> Callable[[], int]:
+    """One training step of all members at once: their weights stacked, the forward vmapped over members."""
+    from torch.func import functional_call, stack_module_state, vmap
+
+    params, buffers = stack_module_state(ensemble)
+    params = {k: v.detach().requires_grad_() for k, v in params.items()}
+    skeleton = copy.deepcopy(ensemble[0]).to("meta")
+    optimizer = torch.optim.AdamW(params.values(), lr=1e-3)
+    forward = vmap(lambda p, b, x: functional_call(skeleton, (p, b), (x,)), randomness="different")
+
+    def step() -> int:
+        batches = [next(stream) for stream in streams]
+        x = torch.from_numpy(np.stack([b[0] for b in batches]))
+        y = torch.from_numpy(np.stack([b[1] for b in batches]))
+        logits = forward(params, buffers, x)
+        loss = nn.functional.cross_entropy(logits.flatten(0, 1), y.flatten()) * len(streams)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        return y.numel()
+
+    return step
