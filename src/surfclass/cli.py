@@ -485,6 +485,7 @@ def reproduce_command(
     jobs: Annotated[int, typer.Option(help="Tuning worker processes per study.")] = 1,
     workers: Annotated[int, typer.Option(help="Processes computing chains (protocol, model, view) at once.")] = 1,
     report_only: Annotated[bool, typer.Option(help="Only write the tables from the finished cells.")] = False,
+    ci: Annotated[bool, typer.Option(help="Show each cell's 95 % bootstrap interval over test chunks.")] = False,
     from_table: Annotated[
         list[Path] | None,
         typer.Option(
@@ -529,7 +530,7 @@ def reproduce_command(
         console.print(f"{dataset}: {total} step(s) to compute under the {config.budget.key} budget")
         reproduction.on_step = step_printer(total)
         reproduction.run()
-    paths = write_report(reproduction, results)
+    paths = write_report(reproduction, results, ci=ci)
     console.print(f"table: {paths['md']} (also {paths['csv'].name}, {paths['json'].name} and plots)")
 
 

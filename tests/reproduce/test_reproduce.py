@@ -586,3 +586,21 @@ def test_an_ensemble_budget_shares_tuning_and_baselines_and_trains_cross_fitted_
         assert meta["model"]["ensemble"]["members"] == 2 and len(meta["metrics"]["training"]["members"]) == 2
     header = write_report(Reproduction(config, workdir), tmp_path)["md"].read_text()
     assert "each deep model a cross-fitted ensemble of 2 members" in header
+
+
+def test_ci_tables_show_each_cells_interval_over_test_chunks(finished, tmp_path):
+    reproduction, _ = finished
+    cnn = next(
+        r
+        for r in reproduction.cell_records()
+        if (r["protocol"], r["features"], r["model"]) == ("paper", "set_1", "cnn")
+    )
+    intervals = [run["test_interval"] for run in cnn["runs"]]
+    low, high = (sum(bounds) / len(bounds) for bounds in zip(*intervals, strict=True))
+    for run in cnn["runs"]:
+        assert run["test_interval"][0] <= run["test_accuracy"] <= run["test_interval"][1]
+    with_ci = write_report(reproduction, tmp_path / "ci", ci=True)["md"].read_text()
+    line = next(x for x in with_ci.splitlines() if x.startswith("| set_1 |"))
+    assert f"[{low:.3f}–{high:.3f}]" in line
+    plain = write_report(reproduction, tmp_path / "plain")["md"].read_text()
+    assert "–0." not in next(x for x in plain.splitlines() if x.startswith("| set_1 |"))

@@ -39,7 +39,8 @@ MONITOR_TEXT = {
 }
 
 CSV_FIELDS = [
-    "protocol", "features", "model", "accuracy_mean", "accuracy_std", "seeds", "paper_accuracy",
+    "protocol", "features", "model", "accuracy_mean", "accuracy_std", "accuracy_low", "accuracy_high", "seeds",
+    "paper_accuracy",
     "beats_authors_best", "val_accuracy_mean", "macro_f1_mean", "seq_len", "seq_seconds", "lr",
     "tune_seconds", "train_seconds", "seconds", "wall_seconds", "time_seconds",
 ]  # fmt: skip
@@ -58,6 +59,7 @@ def step_seconds(record: dict[str, Any]) -> float:
 def summarise_cell(record: dict[str, Any], reference_value: float | None, authors_best: float | None) -> dict[str, Any]:
     accuracies = [r["test_accuracy"] for r in record["runs"]]
     mean = statistics.fmean(accuracies)
+    intervals = [r["test_interval"] for r in record["runs"] if r.get("test_interval")]
     tune_seconds = record["tuning"]["seconds"] if record["tuning"] else 0.0
     return {
         "protocol": record["protocol"],
@@ -65,6 +67,9 @@ def summarise_cell(record: dict[str, Any], reference_value: float | None, author
         "model": record["model"],
         "accuracy_mean": mean,
         "accuracy_std": statistics.stdev(accuracies) if len(accuracies) > 1 else 0.0,
+        "accuracy_interval": [statistics.fmean(bounds) for bounds in zip(*intervals, strict=True)]
+        if intervals
+        else None,
         "seeds": len(accuracies),
         "paper_accuracy": reference_value,
         "beats_authors_best": authors_best is not None and mean > authors_best,
@@ -124,12 +129,16 @@ def computed_at_text(entries: list[dict[str, Any]]) -> str:
     return "; ".join(parts) or "no steps yet"
 
 
-def accuracy_text(row: dict[str, Any] | None, bold_allowed: bool = True) -> str:
+def accuracy_text(row: dict[str, Any] | None, bold_allowed: bool = True, ci: bool = False) -> str:
+    """A cell's mean test accuracy (± its std over seeds; with `ci`, its 95 % interval over test chunks)."""
     if row is None:
         return "–"
     text = f"{row['accuracy_mean']:.4f}"
     if row["seeds"] > 1:
         text += f" ± {row['accuracy_std']:.4f}"
+    if ci and row.get("accuracy_interval"):
+        low, high = row["accuracy_interval"]
+        text += f" [{low:.3f}–{high:.3f}]"
     return f"**{text}**" if row["beats_authors_best"] and bold_allowed else text
 
 
@@ -142,7 +151,9 @@ def fmt(value: float | None, digits: int = 4) -> str:
     return "–" if value is None else f"{value:.{digits}f}"
 
 
-def protocol_section(reproduction: Reproduction, protocol: str, rows: list[dict[str, Any]]) -> list[str]:
+def protocol_section(
+    reproduction: Reproduction, protocol: str, rows: list[dict[str, Any]], ci: bool = False
+) -> list[str]:
     """The accuracy table of one protocol, then its time table."""
     plan, reference = reproduction.plan, reproduction.reference
     with_paper = reference is not None and protocol == "paper"
@@ -161,7 +172,7 @@ def protocol_section(reproduction: Reproduction, protocol: str, rows: list[dict[
     for features in plan.sets:
         ours = [cell.get((features, m)) for m in deep]
         values = [r["accuracy_mean"] if r else None for r in ours]
-        texts = [accuracy_text(r, with_paper) for r in ours]
+        texts = [accuracy_text(r, with_paper, ci) for r in ours]
         mean, best = mean_or_none(values), max((v for v in values if v is not None), default=None)
         paper = [reference.value(features, m) for m in deep] if with_paper else []
         if with_paper:
@@ -173,7 +184,7 @@ def protocol_section(reproduction: Reproduction, protocol: str, rows: list[dict[
         extra = []
         for model in baselines:
             row = cell.get((features, model))
-            extra.append("–" if row is None else f"{accuracy_text(row, with_paper)} ({row['time_seconds']:.0f} s)")
+            extra.append("–" if row is None else f"{accuracy_text(row, with_paper, ci)} ({row['time_seconds']:.0f} s)")
         lines.append(f"| {features} | " + " | ".join([*texts, mean_text, best_text, *extra]) + " |")
     means = []
     for model in [*deep]:
@@ -249,7 +260,11 @@ def ensemble_text(members: int) -> str:
 
 
 def markdown(
-    reproduction: Reproduction, meta: dict[str, Any], rows: list[dict[str, Any]], stage1: list[dict[str, Any]]
+    reproduction: Reproduction,
+    meta: dict[str, Any],
+    rows: list[dict[str, Any]],
+    stage1: list[dict[str, Any]],
+    ci: bool = False,
 ) -> str:
     budget = meta["budget"]
     title = reproduction.prepared.definition.title
@@ -282,7 +297,7 @@ def markdown(
         "",
     ]
     for protocol in meta["protocols"]:
-        lines += [*protocol_section(reproduction, protocol, [r for r in rows if r["protocol"] == protocol]), ""]
+        lines += [*protocol_section(reproduction, protocol, [r for r in rows if r["protocol"] == protocol], ci), ""]
     summary = goals(reproduction, rows)
     if summary:
         lines += ["## Against the paper (paper protocol)", ""]
@@ -321,7 +336,11 @@ def csv_text(rows: list[dict[str, Any]]) -> str:
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=CSV_FIELDS, lineterminator="\n")
     writer.writeheader()
-    writer.writerows(rows)
+    for row in rows:
+        low, high = row["accuracy_interval"] or (None, None)
+        writer.writerow(
+            {**{k: v for k, v in row.items() if k != "accuracy_interval"}, "accuracy_low": low, "accuracy_high": high}
+        )
     return text.getvalue()
 
 
@@ -391,8 +410,9 @@ def plot_vs_paper(reproduction: Reproduction, rows: list[dict[str, Any]], path: 
     return path
 
 
-def write_report(reproduction: Reproduction, results_dir: str | Path) -> dict[str, Path]:
-    """Write table.md/.csv/.json and the plots into `<results_dir>/<dataset>/`; returns their paths."""
+def write_report(reproduction: Reproduction, results_dir: str | Path, ci: bool = False) -> dict[str, Path]:
+    """Write table.md/.csv/.json and the plots into `<results_dir>/<dataset>/`; returns their paths. With `ci`,
+    table.md shows each cell's 95 % bootstrap interval over test chunks (the mean of its seeds' bounds)."""
     folder = Path(results_dir) / reproduction.config.dataset
     records = with_confusions(reproduction.cell_records(), reproduction.workdir)
     stage1 = reproduction.stage1_records()
@@ -408,7 +428,7 @@ def write_report(reproduction: Reproduction, results_dir: str | Path) -> dict[st
     ]
     meta = header(reproduction, rows, records, stage1)
     paths = {"md": folder / "table.md", "csv": folder / "table.csv", "json": folder / "table.json"}
-    write_text_atomic(paths["md"], markdown(reproduction, meta, rows, stage1) + "\n")
+    write_text_atomic(paths["md"], markdown(reproduction, meta, rows, stage1, ci) + "\n")
     write_text_atomic(paths["csv"], csv_text(rows))
     write_json_atomic(
         paths["json"], {**meta, "cells": rows, "stage1": stage1, "goals": goals(reproduction, rows), "records": records}

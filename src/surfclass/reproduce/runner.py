@@ -468,6 +468,7 @@ class Reproduction:
                     "val_accuracy": metrics["val"]["accuracy"],
                     "test_accuracy": metrics["test"]["accuracy"],
                     "test_macro_f1": metrics["test"]["macro"]["f1"],
+                    "test_interval": metrics["test"].get("intervals", {}).get("accuracy"),
                     "test_windows": metrics["test"]["windows"],
                     "test_confusion": metrics["test"]["confusion"],
                     "seq_len": read_json(result.path / "bundle.json")["seq_len"],
