@@ -753,6 +753,7 @@ def bench_windows_command(
     seq_len: int = 80,
     chunk_seconds: Annotated[list[float] | None, typer.Option(help="Chunk durations (repeatable).")] = None,
     batch_size: int = 1024,
+    repeats: Annotated[int, typer.Option(help="Timed calls of each side after one warm-up call.")] = 3,
     workdir: WorkdirOption = None,
     as_json: JsonOption = False,
 ) -> None:
@@ -760,7 +761,12 @@ def bench_windows_command(
     from surfclass.bench.windows import bench_windows
 
     rows = bench_windows(
-        PreparedDataset.open(dataset, workdir), features, seq_len, tuple(chunk_seconds or (1.0, 10.0)), batch_size
+        PreparedDataset.open(dataset, workdir),
+        features,
+        seq_len,
+        tuple(chunk_seconds or (1.0, 10.0)),
+        batch_size,
+        repeats=repeats,
     )
     if as_json:
         print_json(rows)

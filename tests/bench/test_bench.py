@@ -9,7 +9,7 @@ from surfclass.bench.train import DEFAULT_CASES
 from surfclass.cli import app
 from surfclass.datasets.store import PreparedDataset, prepare
 from surfclass.models import create_model
-from surfclass.splits import SplitConfig
+from surfclass.splits import SplitConfig, get_split
 from surfclass.training.data import window_data
 from tests.datasets.borealtc_fixtures import write_borealtc_fixture
 
@@ -100,3 +100,35 @@ def test_bench_train_members_times_one_by_one_against_batched(workdir):
             assert r["batched_samples_per_s"] is None and "gru" in r["note"]
     table = runner.invoke(app, [*args, "--model", "cnn", "--members", "2"])
     assert table.exit_code == 0 and "ensemble members, samples/s" in table.stdout
+
+
+def test_bench_windows_warms_up_and_reports_min_and_median(workdir):
+    result = runner.invoke(
+        app,
+        [
+            "bench",
+            "windows",
+            "--workdir",
+            str(workdir),
+            "--seq-len",
+            "20",
+            "--chunk-seconds",
+            "5",
+            "--repeats",
+            "2",
+            "--json",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    (row,) = json.loads(result.stdout)
+    prepared = PreparedDataset.open("borealtc", workdir)
+    split = get_split(prepared, "imu", SplitConfig(chunk_seconds=5.0))
+    assert row["train_windows"] == len(
+        window_data(prepared, "set_6", split.config, 20, roles=("train",)).windows["train"]
+    )
+    for side in ("build", "build_and_iterate", "naive_build", "naive_build_and_iterate"):
+        assert 0 < row[f"{side}_s"] <= row[f"{side}_median_s"] and row[f"{side}_peak_mb"] > 0
+    assert row["repeats"] == 2
+    assert row["speedup_build_and_iterate"] == pytest.approx(
+        row["naive_build_and_iterate_s"] / row["build_and_iterate_s"]
+    )

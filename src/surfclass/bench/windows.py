@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import statistics
 import time
 import tracemalloc
 from collections.abc import Callable
@@ -50,19 +51,20 @@ def iterate_naive(data, labels, segments, seq_len: int, batch_size: int, seed: i
     return total
 
 
-def measure(function: Callable[[], Any]) -> tuple[float, int, Any]:
-    """Wall time (s) of one call, and peak traced memory (bytes) of a second call under tracemalloc.
-
-    Two calls, so that tracing overhead does not inflate the timing.
-    """
-    began = time.perf_counter()
+def measure(function: Callable[[], Any], repeats: int = 3) -> tuple[list[float], int, Any]:
+    """Wall times (s) of `repeats` calls after one untimed warm-up call, and the peak traced memory (bytes)
+    of one more call under tracemalloc (traced apart, so that tracing does not inflate the timings)."""
     result = function()
-    elapsed = time.perf_counter() - began
+    times = []
+    for _ in range(repeats):
+        began = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - began)
     tracemalloc.start()
     function()
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    return elapsed, peak, result
+    return times, peak, result
 
 
 def bench_windows(
@@ -72,8 +74,12 @@ def bench_windows(
     chunk_seconds: tuple[float, ...] = (1.0, 10.0),
     batch_size: int = 4096,
     seed: int = 0,
+    repeats: int = 3,
 ) -> list[dict[str, Any]]:
-    """Build and iterate (shuffled batches) all training windows both ways; one result row per chunk length."""
+    """Build and iterate (shuffled batches) all training windows both ways; one result row per chunk length.
+
+    Each side is warmed up once and timed `repeats` times: `*_s` is the fastest call, `*_median_s` the median.
+    """
     view, spec = prepared.feature_view(feature_set)
     raw = view.array(spec.columns)
     results = []
@@ -83,11 +89,20 @@ def bench_windows(
         data = scale(fit_scaler(raw, split.rows("train")), raw)
 
         args = (data, view.labels, segments, seq_len)
-        build_time, build_peak, windows = measure(partial(WindowSet, *args))
-        ours_time, ours_peak, ours_count = measure(partial(iterate_windows, *args, batch_size, seed))
-        naive_build_time, naive_build_peak, _ = measure(partial(naive_windows, *args))
-        naive_time, naive_peak, naive_count = measure(partial(iterate_naive, *args, batch_size, seed))
-        assert ours_count == naive_count == len(windows)
+        sides = {
+            "build": partial(WindowSet, *args),
+            "build_and_iterate": partial(iterate_windows, *args, batch_size, seed),
+            "naive_build": partial(naive_windows, *args),
+            "naive_build_and_iterate": partial(iterate_naive, *args, batch_size, seed),
+        }
+        row: dict[str, Any] = {}
+        for name, function in sides.items():
+            times, peak, _ = measure(function, repeats)
+            row.update(
+                {f"{name}_s": min(times), f"{name}_median_s": statistics.median(times), f"{name}_peak_mb": peak / 2**20}
+            )
+        windows = WindowSet(*args)
+        assert iterate_windows(*args, batch_size, seed) == iterate_naive(*args, batch_size, seed) == len(windows)
         results.append(
             {
                 "dataset": prepared.name,
@@ -97,17 +112,12 @@ def bench_windows(
                 "chunk_seconds": seconds,
                 "train_windows": len(windows),
                 "batch_size": batch_size,
-                "build_s": build_time,
-                "build_peak_mb": build_peak / 2**20,
-                "build_and_iterate_s": ours_time,
-                "build_and_iterate_peak_mb": ours_peak / 2**20,
-                "naive_build_s": naive_build_time,
-                "naive_build_peak_mb": naive_build_peak / 2**20,
-                "naive_build_and_iterate_s": naive_time,
-                "naive_build_and_iterate_peak_mb": naive_peak / 2**20,
-                "speedup_build": naive_build_time / build_time,
-                "speedup_build_and_iterate": naive_time / ours_time,
-                "memory_ratio_build_and_iterate": naive_peak / ours_peak,
+                "repeats": repeats,
+                **row,
+                "speedup_build": row["naive_build_s"] / row["build_s"],
+                "speedup_build_and_iterate": row["naive_build_and_iterate_s"] / row["build_and_iterate_s"],
+                "memory_ratio_build_and_iterate": row["naive_build_and_iterate_peak_mb"]
+                / row["build_and_iterate_peak_mb"],
             }
         )
     return results
