@@ -388,6 +388,9 @@ def tune_command(
     ] = False,
     grad_clip: GradClipOption = None,
     seed: int = 0,
+    design: Annotated[
+        str, typer.Option(help="First trials: random (TPE's seeded start) or sobol (a Sobol design seeded per study).")
+    ] = "random",
     storage: Annotated[str | None, typer.Option(help="Optuna storage URL, or journal:FILE.")] = None,
     jobs: Annotated[int, typer.Option(help="Worker processes on the study.")] = 1,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads per worker.")] = None,
@@ -411,6 +414,7 @@ def tune_command(
         resample_train=resample_train,
         grad_clip=grad_clip,
         seed=seed,
+        design=design,
         threads=threads,
     )
     result = tune(config, workdir=workdir, storage=storage, jobs=jobs)

@@ -604,3 +604,11 @@ def test_ci_tables_show_each_cells_interval_over_test_chunks(finished, tmp_path)
     assert f"[{low:.3f}–{high:.3f}]" in line
     plain = write_report(reproduction, tmp_path / "plain")["md"].read_text()
     assert "–0." not in next(x for x in plain.splitlines() if x.startswith("| set_1 |"))
+
+
+def test_a_sobol_budget_names_its_studies_and_shares_the_baselines():
+    sobol = replace(TINY, tuning_design="sobol")
+    assert sobol.key != TINY.key and replace(sobol, tuning_design="random").key == TINY.key
+    assert sobol.for_tuning() == sobol and sobol.for_baselines() == TINY
+    with pytest.raises(ConfigError, match="tuning_design must be random or sobol, not 'lhs'"):
+        replace(TINY, tuning_design="lhs")

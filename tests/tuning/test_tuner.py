@@ -209,3 +209,44 @@ def test_train_reads_a_tuning_result(workdir, tmp_path):
     tuned = {k: v for k, v in result.best_params.items() if k != "lr"}
     assert {k: bundle["model"]["params"][k] for k in tuned} == tuned
     assert bundle["train_config"]["lr"] == result.best_params["lr"] and bundle["seq_len"] == 8
+
+
+def sampled_lrs(config, storage, trials=9):
+    """The learning rates a study offers its first `trials` trials (a cheap objective: no training)."""
+    from surfclass.models import sample_params, search_space
+
+    study = create_study(config, storage)
+
+    def objective(trial):
+        sample_params(search_space(config.model), trial)
+        return trial.suggest_float("lr", *LR_RANGE, log=True)
+
+    study.optimize(objective, n_trials=trials)
+    return [t.params["lr"] for t in study.get_trials(deepcopy=False)]
+
+
+def test_a_sobol_design_gives_each_study_its_own_space_filling_start(tmp_path):
+    import math
+
+    storage = f"sqlite:///{tmp_path / 'studies.db'}"
+    configs = {
+        (design, features): TuneConfig(dataset="borealtc", model="cnn", features=features, split=SPLIT, design=design)
+        for design in ("random", "sobol")
+        for features in ("set_1", "set_2")
+    }
+    lrs = {key: sampled_lrs(config, storage) for key, config in configs.items()}
+    # the random design offers every study of a model the same points; the Sobol design does not
+    assert lrs[("random", "set_1")] == lrs[("random", "set_2")]
+    assert lrs[("sobol", "set_1")][1:] != lrs[("sobol", "set_2")][1:]
+    for features in ("set_1", "set_2"):
+        units = [
+            math.log(lr / LR_RANGE[0]) / math.log(LR_RANGE[1] / LR_RANGE[0]) for lr in lrs[("sobol", features)][1:]
+        ]
+        assert sorted(int(u * 8) for u in units) == list(range(8))  # trials 1–8: one in each eighth of the range
+    assert configs[("sobol", "set_1")].study_name.endswith("-sobol")
+    assert (
+        configs[("sobol", "set_1")].identity()["design"] == "sobol"
+        and "design" not in configs[("random", "set_1")].identity()
+    )
+    with pytest.raises(ConfigError, match="unknown design 'grid'; expected one of random, sobol"):
+        TuneConfig(dataset="borealtc", model="cnn", features="set_1", design="grid")

@@ -41,10 +41,14 @@ class Budget:
     grad_clip: float | None = None
     #: deep models' final trainings: K > 1 trains each as a cross-fitted ensemble of K members
     ensemble: int = 1
+    #: how every study draws its first trials (`surfclass.tuning.tuner.DESIGNS`): `random` or `sobol`
+    tuning_design: str = "random"
 
     def __post_init__(self) -> None:
         check_monitor(self.monitor)
         check_grad_clip(self.grad_clip)
+        if self.tuning_design not in ("random", "sobol"):
+            raise ConfigError(f"tuning_design must be random or sobol, not {self.tuning_design!r}")
 
     def stride(self, rate: float) -> int:
         """Rows between consecutive training windows on a view sampled at `rate` Hz."""
@@ -57,8 +61,8 @@ class Budget:
     def key(self) -> str:
         """Name plus a hash of the numbers: records of an edited budget are never mixed with the old ones.
 
-        `resample_train`, `monitor`, `grad_clip` and `ensemble` enter the hash only when not at their
-        defaults, so budgets from before those options keep their keys."""
+        `resample_train`, `monitor`, `grad_clip`, `ensemble` and `tuning_design` enter the hash only when not
+        at their defaults, so budgets from before those options keep their keys."""
         numbers = self.to_dict()
         if not self.resample_train:
             del numbers["resample_train"]
@@ -68,6 +72,8 @@ class Budget:
             del numbers["grad_clip"]
         if self.ensemble == 1:
             del numbers["ensemble"]
+        if self.tuning_design == "random":
+            del numbers["tuning_design"]
         return f"{self.name}-{sha256_json(numbers)[:8]}"
 
     def for_tuning(self) -> Budget:
@@ -77,8 +83,10 @@ class Budget:
 
     def for_baselines(self) -> Budget:
         """The budget whose baseline cells this one shares: baselines neither resample, monitor, clip nor
-        form ensembles."""
-        return replace(self, resample_train=False, monitor=DEFAULT_MONITOR, grad_clip=None, ensemble=1)
+        form ensembles, and do not tune."""
+        return replace(
+            self, resample_train=False, monitor=DEFAULT_MONITOR, grad_clip=None, ensemble=1, tuning_design="random"
+        )
 
 
 BUDGETS: dict[str, Budget] = {

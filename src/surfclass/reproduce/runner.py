@@ -394,6 +394,7 @@ class Reproduction:
             train_stride=budget.stride(self.prepared.view(view).rate),
             resample_train=budget.resample_train,
             grad_clip=budget.grad_clip,
+            design=budget.tuning_design,
             threads=self.config.threads,
             tag=budget.for_tuning().key,
         )

@@ -17,6 +17,7 @@ live workers count towards the budget, so a study ends with exactly `trials` fin
 
 from __future__ import annotations
 
+import hashlib
 import json
 import multiprocessing
 import os
@@ -43,6 +44,11 @@ from surfclass.training.data import scaled_data
 from surfclass.training.fit import FitState, Fitter, fit, pick_device
 
 STAGES = ("seq_len", "params")
+#: how a study draws its first trials: `random` (TPE's seeded random start: with one tuning seed, every study
+#: of a model is offered the same points) or `sobol` (a scrambled Sobol design seeded per study, then TPE)
+DESIGNS = ("random", "sobol")
+#: the trials a `sobol` study draws from its design before TPE takes over (TPE's own random start is as long)
+DESIGN_TRIALS = 10
 LR_RANGE = (1e-4, 1e-2)
 RETRIES = 2  # how often a trial whose worker died is queued again
 FINISHED = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
@@ -67,6 +73,8 @@ class TuneConfig:
     #: rescale each step's gradients to at most this L2 norm (None: no clipping)
     grad_clip: float | None = None
     seed: int = 0
+    #: the first trials' design, see `DESIGNS`
+    design: str = "random"
     threads: int | None = None
     device: str = "auto"
     #: appended to the study name, so studies of several budgets can share one storage
@@ -83,6 +91,8 @@ class TuneConfig:
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
         check_grad_clip(self.grad_clip)
+        if self.design not in DESIGNS:
+            raise ConfigError(f"unknown design {self.design!r}; expected one of {', '.join(DESIGNS)}")
         if self.grace_period <= self.heartbeat_interval:
             raise ConfigError(
                 f"grace_period ({self.grace_period} s) must be longer than heartbeat_interval "
@@ -96,6 +106,7 @@ class TuneConfig:
         name += f"-{self.split.tag}" if self.split.tag else ""
         name += "-resampled" if self.resample_train else ""
         name += f"-clip{self.grad_clip:g}" if self.grad_clip is not None else ""
+        name += f"-{self.design}" if self.design != "random" else ""
         return f"{name}-{self.tag}" if self.tag else name
 
     def identity(self) -> dict[str, Any]:
@@ -106,6 +117,8 @@ class TuneConfig:
         kept = ("dataset", "model", "features", "stage", "split", "seq_len", "epochs", "batch_size", "train_stride")
         raw = {**asdict(self), "split": self.split.to_dict()}
         identity = {name: value for name, value in raw.items() if name in kept or name == "resample_train"}
+        if self.design != "random":
+            identity["design"] = self.design
         return identity if self.grad_clip is None else {**identity, "grad_clip": self.grad_clip}
 
 
@@ -257,6 +270,61 @@ def sampler_seed(seed: int, worker: int, held: int) -> int:
     return int(np.random.SeedSequence([seed, worker, held]).generate_state(1)[0])
 
 
+class SobolThenTPE(optuna.samplers.BaseSampler):
+    """The first `design_trials` trials from a scrambled Sobol sequence (space-filling: no two early trials
+    alike), then TPE. Optuna's QMCSampler draws the very first trial at random to learn the search space."""
+
+    def __init__(self, seed: int, design_trials: int = DESIGN_TRIALS) -> None:
+        self.design_trials = design_trials
+        with warnings.catch_warnings():  # Optuna marks QMCSampler experimental; its interface is pinned by tests
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            self.design = optuna.samplers.QMCSampler(
+                qmc_type="sobol",
+                scramble=True,
+                seed=seed,
+                warn_independent_sampling=False,
+                warn_asynchronous_seeding=False,
+            )
+        self.tpe = optuna.samplers.TPESampler(seed=seed, n_startup_trials=design_trials)
+
+    def _sampler(self, trial: optuna.trial.FrozenTrial) -> optuna.samplers.BaseSampler:
+        return self.design if trial.number < self.design_trials else self.tpe
+
+    def infer_relative_search_space(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> dict[str, Any]:
+        return self._sampler(trial).infer_relative_search_space(study, trial)
+
+    def sample_relative(
+        self, study: optuna.Study, trial: optuna.trial.FrozenTrial, search_space: dict[str, Any]
+    ) -> dict[str, Any]:
+        return self._sampler(trial).sample_relative(study, trial, search_space)
+
+    def sample_independent(
+        self, study: optuna.Study, trial: optuna.trial.FrozenTrial, name: str, distribution: Any
+    ) -> Any:
+        return self._sampler(trial).sample_independent(study, trial, name, distribution)
+
+    def before_trial(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+        self._sampler(trial).before_trial(study, trial)
+
+    def after_trial(self, study: optuna.Study, trial: optuna.trial.FrozenTrial, state: Any, values: Any) -> None:
+        self._sampler(trial).after_trial(study, trial, state, values)
+
+    def reseed_rng(self) -> None:
+        self.design.reseed_rng()
+        self.tpe.reseed_rng()
+
+
+def study_sampler(config: TuneConfig, worker: int, held: int) -> optuna.samplers.BaseSampler:
+    """The sampler of one worker on a study: seeded TPE (`random` design), or a Sobol design then TPE seeded
+    from the study's own name as well, so that studies of one model start from different points."""
+    if config.design == "random":
+        return optuna.samplers.TPESampler(seed=sampler_seed(config.seed, worker, held))
+    name = int.from_bytes(hashlib.sha256(config.study_name.encode()).digest()[:8], "little")
+    return SobolThenTPE(
+        sampler_seed(int(np.random.SeedSequence([config.seed, name]).generate_state(1)[0]), worker, held)
+    )
+
+
 def create_study(config: TuneConfig, storage: str, worker: int = 0, held: int | None = None) -> optuna.Study:
     """Open (or create) the study; each worker samples with its own seed so workers do not repeat points,
     and a continued study (`held` trials, counted here when not given) with a seed of its own.
@@ -271,7 +339,7 @@ def create_study(config: TuneConfig, storage: str, worker: int = 0, held: int | 
         load_if_exists=True,
     )
     held = len(study.get_trials(deepcopy=False)) if held is None else held
-    study.sampler = optuna.samplers.TPESampler(seed=sampler_seed(config.seed, worker, held))
+    study.sampler = study_sampler(config, worker, held)
     identity = json.loads(json.dumps(config.identity()))  # as stored: tuples become lists
     recorded = study.user_attrs.get(IDENTITY_ATTR)
     if recorded is None:
