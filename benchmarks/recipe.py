@@ -83,7 +83,7 @@ def run_variant(config: TrainConfig, workdir: Path) -> dict[str, Any]:
     return {
         "test_accuracy": metrics["test"]["accuracy"],
         "test_macro_f1": metrics["test"]["macro"]["f1"],
-        "test_interval": metrics["test"]["intervals"]["accuracy"],
+        "test_interval": metrics["test"].get("intervals", {}).get("accuracy"),  # None for runs from before intervals
         "val_accuracy": metrics["val"]["accuracy"],
         "epochs": metrics["training"]["epochs"],
     }

@@ -98,3 +98,14 @@ def test_example_robot_cross_validates_end_to_end(tmp_path):
     assert "pooled test accuracy" in result.stdout and "chunk votes: majority" in result.stdout
     refused = runner.invoke(app, [*args[:6], "--protocol", "paper", "--folds", "3", "--workdir", work])
     assert refused.exit_code == 2 and "folds and fold apply to the kfold and runs-kfold protocols" in refused.stderr
+
+
+def test_a_fold_run_without_test_predictions_is_named(workdir):
+    split = SplitConfig(protocol="kfold", chunk_seconds=5.0, folds=2)
+    config = TrainConfig(
+        dataset="borealtc", model="cnn", features="set_1", split=split, epochs=1, extend_epochs=0, threads=1
+    )
+    first = cross_validate(config, workdir=workdir, progress=False)
+    (first.folds[1] / "test_predictions.parquet").unlink()  # as a run of an older surfclass
+    with pytest.raises(ConfigError, match=r"has no test_predictions.parquet \(trained by an older surfclass\)"):
+        cross_validate(config, workdir=workdir, progress=False)

@@ -18,7 +18,7 @@ import pandas as pd
 
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
-from surfclass.evaluation.chunks import assign_chunks, chunk_report, read_predictions
+from surfclass.evaluation.chunks import PREDICTIONS_FILE, assign_chunks, chunk_report, read_predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.plots import plot_confusion
 from surfclass.inference.bundle import BUNDLE_FILE
@@ -61,6 +61,11 @@ def cross_validate(
     for split_config in config.split.test_fold_configs():
         run = train(replace(config, split=split_config), workdir, resume=resume, force=force, progress=progress)
         seq_len = int(read_json(run.path / BUNDLE_FILE)["seq_len"])
+        if not (run.path / PREDICTIONS_FILE).is_file():
+            raise ConfigError(
+                f"{run.path} has no {PREDICTIONS_FILE} (trained by an older surfclass); train the folds again"
+                " with --force"
+            )
         split = get_split(prepared, view.name, split_config)
         parts.append(assign_chunks(read_predictions(run.path), split.chunks, seq_len).assign(fold=split_config.fold))
         test = run.metrics["test"]
