@@ -98,7 +98,8 @@ class SplitConfig:
         return self.protocol in ("runs", "runs-kfold")
 
     def to_dict(self) -> dict[str, Any]:
-        """The fields as a dict; the cross-fitting fields only when on, so keys of other splits stay as they were."""
+        """The fields as a dict; the cross-fitting and k-fold fields only where they apply, so the keys of other
+        splits stay as they were."""
         raw = asdict(self)
         if not self.val_folds:
             del raw["val_folds"], raw["val_fold"]
