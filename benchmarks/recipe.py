@@ -8,7 +8,8 @@ Each cell (model × feature set of `--protocol`) is trained again with the windo
 and learning rate its record in the table holds (tuned on the proxy split only) and on the table's budget
 schedule and stride (`surfclass.reproduce.runner.cell_train_config`), once per seed and variant. A variant
 is knobs joined by `+`: `single` (the cell as the table trained it), `ensembleK` (a cross-fitted ensemble of
-K members), `accuracy` (`--monitor val_accuracy`), `resampled` (`--resample-train`), `gapS` (a guard gap of
+K members), `accuracy` (`--monitor val_accuracy`), `resampled` (`--resample-train`), `smoothX`
+(`--label-smoothing X`), `gapS` (a guard gap of
 S seconds, `--gap-seconds`), and cross-validation: `kfold` or `runs-kfold` (pooled over the folds), `foldsK`,
 `chunkS` (chunk seconds). The table's tuned cell of `--protocol` is used for every variant. Selection and early
 stopping use validation data only; the test uses every window once per run. Rows already in `--out` are
@@ -51,6 +52,8 @@ def variant_changes(variant: str) -> tuple[dict[str, Any], dict[str, Any]]:
             train_changes["monitor"] = "val_accuracy"
         elif knob == "resampled":
             train_changes["resample_train"] = True
+        elif name == "smooth" and value:
+            train_changes["label_smoothing"] = float(value)
         elif name == "gap" and value:
             split_changes["gap_seconds"] = float(value)
         elif knob in ("kfold", "runs-kfold"):

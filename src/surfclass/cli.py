@@ -264,6 +264,9 @@ def train_command(
         str, typer.Option(help="Validation metric that keeps the weights and stops early: val_loss or val_accuracy.")
     ] = "val_loss",
     grad_clip: GradClipOption = None,
+    label_smoothing: Annotated[
+        float, typer.Option(help="Label smoothing of the training loss (validation and test are not smoothed).")
+    ] = 0.0,
     seed: Annotated[int, typer.Option(help="Seed of initialisation and shuffling.")] = 0,
     ensemble: Annotated[
         int, typer.Option(help="K > 1: a cross-fitted ensemble of K members, each validated on its own fold.")
@@ -307,6 +310,7 @@ def train_command(
         resample_train=resample_train,
         monitor=monitor,
         grad_clip=grad_clip,
+        label_smoothing=label_smoothing,
         ensemble=ensemble,
         threads=threads,
         device=device,

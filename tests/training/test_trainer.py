@@ -120,6 +120,33 @@ def test_grad_clip_names_its_runs_and_refuses_nonpositive_norms():
         replace(config, grad_clip=0)
 
 
+def test_label_smoothing_smooths_the_training_loss_only():
+    torch.manual_seed(0)
+    model = torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(8 * 3, 4))
+    rng = np.random.default_rng(1)
+    windows = WindowSet(rng.normal(size=(16, 3)).astype(np.float32), np.arange(16) % 4, np.array([[0, 16]]), seq_len=8)
+    x, y = windows.gather(np.arange(len(windows)))
+    logits = model(torch.from_numpy(x)).detach()
+    targets = torch.from_numpy(y).long()
+    plain = float(torch.nn.functional.cross_entropy(logits, targets))
+    smoothed = float(torch.nn.functional.cross_entropy(logits, targets, label_smoothing=0.2))
+    no_step = torch.optim.SGD(model.parameters(), lr=0.0)  # a training pass that leaves the weights
+    cpu = torch.device("cpu")
+    trained, _ = run_epoch(model, windows, len(windows), cpu, no_step, 0, label_smoothing=0.2)
+    evaluated, _ = run_epoch(model, windows, len(windows), cpu, label_smoothing=0.2)
+    assert trained == pytest.approx(smoothed, rel=1e-6) and evaluated == pytest.approx(plain, rel=1e-6)
+    config = TrainConfig(dataset="d", model="cnn", features="f")
+    assert (
+        replace(config, label_smoothing=0.0).run_name()
+        == config.run_name()
+        != replace(config, label_smoothing=0.1).run_name()
+    )
+    with pytest.raises(ConfigError, match=r"label_smoothing must be in \[0, 1\), got 1.0"):
+        replace(config, label_smoothing=1.0)
+    with pytest.raises(ConfigError, match="label smoothing applies to deep models only; gbm"):
+        replace(config, model="gbm", label_smoothing=0.1)
+
+
 def test_epoch_rules():
     config = TrainConfig(
         dataset="d", model="cnn", features="f", epochs=10, extend_epochs=5, improving_window=3, early_stopping=4

@@ -61,6 +61,8 @@ class TrainConfig:
     monitor: str = DEFAULT_MONITOR
     #: deep models: rescale each step's gradients to at most this global L2 norm (None: no clipping)
     grad_clip: float | None = None
+    #: deep models: the training loss's label smoothing (validation and test losses are never smoothed)
+    label_smoothing: float = 0.0
     plateau_factor: float = 0.5
     plateau_patience: int = 5
     min_lr: float = 1e-5
@@ -80,8 +82,12 @@ class TrainConfig:
             raise ConfigError(f"lr must be > 0, got {self.lr}")
         check_monitor(self.monitor)
         check_grad_clip(self.grad_clip)
+        if not 0 <= self.label_smoothing < 1:
+            raise ConfigError(f"label_smoothing must be in [0, 1), got {self.label_smoothing}")
         if self.ensemble < 1:
             raise ConfigError(f"ensemble must be >= 1 (1: a single model), got {self.ensemble}")
+        if self.label_smoothing and is_baseline(self.model):
+            raise ConfigError(f"label smoothing applies to deep models only; {self.model} is a classical baseline")
         if self.ensemble > 1 and is_baseline(self.model):
             raise ConfigError(f"--ensemble trains deep models only; {self.model} is a classical baseline")
         if self.ensemble > 1 and self.split.val_folds:
@@ -121,8 +127,8 @@ class TrainConfig:
         """Directory name: readable fields plus a hash of everything that changes the result.
 
         The hash covers the resolved parameters and weight decay, so a changed default makes a new run;
-        `resample_train`, `monitor` and `grad_clip` enter it only when not at their defaults, so runs from
-        before those options keep their names."""
+        `resample_train`, `monitor`, `grad_clip`, `label_smoothing` and `ensemble` enter it only when not at
+        their defaults, so runs from before those options keep their names."""
         identity = {k: v for k, v in self.to_dict().items() if k not in ("threads", "device")}
         if not self.resample_train:
             del identity["resample_train"]
@@ -130,6 +136,8 @@ class TrainConfig:
             del identity["monitor"]
         if self.grad_clip is None:
             del identity["grad_clip"]
+        if not self.label_smoothing:
+            del identity["label_smoothing"]
         identity.update(params=self.resolved_params(), weight_decay=self.resolved_weight_decay)
         protocol = self.split.protocol
         kind = f"{self.model}x{self.ensemble}" if self.ensemble > 1 else self.model

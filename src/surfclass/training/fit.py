@@ -40,16 +40,18 @@ def run_epoch(
     optimizer: torch.optim.Optimizer | None = None,
     seed: int | None = None,
     grad_clip: float | None = None,
+    label_smoothing: float = 0.0,
 ) -> tuple[float, np.ndarray]:
     """One pass over `windows`: trains when an optimizer is given (shuffled with `seed`; each step's
-    gradients rescaled to a global L2 norm of at most `grad_clip` when given).
+    gradients rescaled to a global L2 norm of at most `grad_clip` when given; the loss smoothed by
+    `label_smoothing`, in training only).
 
     Returns the mean cross-entropy and the predicted class of every window (in window order when
     not training).
     """
     training = optimizer is not None
     model.train(training)
-    loss_fn = nn.CrossEntropyLoss(reduction="sum")
+    loss_fn = nn.CrossEntropyLoss(reduction="sum", label_smoothing=label_smoothing if training else 0.0)
     total, seen, predictions = 0.0, 0, []
     with torch.set_grad_enabled(training):
         for x, y in windows.batches(batch_size, shuffle=training, seed=seed):
@@ -150,6 +152,7 @@ class Fitter:
             self.optimizer,
             seed=self.config.seed * 100_003 + number,
             grad_clip=self.config.grad_clip,
+            label_smoothing=self.config.label_smoothing,
         )
         val_loss, val_pred = run_epoch(self.model, val, self.config.batch_size, self.device)
         record = {
