@@ -111,7 +111,7 @@ def train(
     title = f"{config.dataset} {config.features} {config.model} ({config.split.protocol} protocol)"
     plot_curves(state.history, run_dir / "curves.png", title)
     return finish_run(
-        config, prepared, data, model, metrics, run_dir, title, "resumed" if checkpoints[0] else "trained"
+        config, prepared, data, model, metrics, run_dir, title, "resumed" if checkpoints[0] else "trained", device
     )
 
 
@@ -251,7 +251,7 @@ def train_ensemble(
     }
     title = f"{config.dataset} {config.features} {config.model} ×{config.ensemble} ({config.split.protocol} protocol)"
     result = finish_run(
-        config, prepared, data, ensemble, metrics, run_dir, title, "resumed" if any(checkpoints) else "trained"
+        config, prepared, data, ensemble, metrics, run_dir, title, "resumed" if any(checkpoints) else "trained", device
     )
     for fold in range(config.ensemble):
         clear_checkpoint(member_dir(run_dir, fold))
@@ -267,10 +267,11 @@ def finish_run(
     run_dir: Path,
     title: str,
     status: str,
+    device: torch.device,
 ) -> RunResult:
     """Write the test predictions, the confusion plot, metrics.json and the bundle (last: it marks the run complete)."""
     test = data.windows["test"]
-    probabilities = predict_probabilities(model, test, config.batch_size, pick_device(config.device))
+    probabilities = predict_probabilities(model, test, config.batch_size, device)
     predictions = predictions_frame(test, probabilities, prepared.classes)
     write_predictions(run_dir, predictions)
     chunked = assign_chunks(predictions, data.split.chunks, data.seq_len)
