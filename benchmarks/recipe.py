@@ -70,7 +70,7 @@ def variant_changes(variant: str) -> tuple[dict[str, Any], dict[str, Any]]:
 def run_variant(config: TrainConfig, workdir: Path) -> dict[str, Any]:
     """Train one variant (cross-validated under a kfold protocol); its test figures."""
     if config.split.cross_validated:
-        pooled = cross_validate(config, workdir=workdir, progress=False).result
+        pooled = cross_validate(config, workdir=workdir, resume=True, progress=False).result
         figures = pooled["pooled"]
         return {
             "test_accuracy": figures["accuracy"],
@@ -82,7 +82,7 @@ def run_variant(config: TrainConfig, workdir: Path) -> dict[str, Any]:
             "val_accuracy": statistics.fmean(f["val_accuracy"] for f in pooled["per_fold"]),
             "epochs": None,
         }
-    metrics = train(config, workdir=workdir, progress=False).metrics
+    metrics = train(config, workdir=workdir, resume=True, progress=False).metrics
     return {
         "test_accuracy": metrics["test"]["accuracy"],
         "test_macro_f1": metrics["test"]["macro"]["f1"],

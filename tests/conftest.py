@@ -20,6 +20,14 @@ def real_data_root() -> Path | None:
     return None
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark every test that reads the real datasets (it uses `data_root`, directly or through a fixture) as
+    `realdata`, so `pytest -m "not realdata"` is the fast loop."""
+    for item in items:
+        if "data_root" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.realdata)
+
+
 @pytest.fixture(scope="session")
 def data_root() -> Path:
     root = real_data_root()

@@ -86,12 +86,19 @@ def test_start_up_loads_no_heavy_library_it_does_not_use(module, heavy):
     assert loaded.strip() == "[]"
 
 
-def test_train_epochs_alone_is_the_most_it_trains():
-    from surfclass.cli import epoch_limits
+def test_train_options_build_the_config_in_the_library_and_epochs_alone_is_the_most_it_trains():
+    from surfclass.training import TrainConfig
 
-    assert epoch_limits(None, None) == {"epochs": 150, "extend_epochs": 150}  # the paper's 150 (+150)
-    assert epoch_limits(5, None) == {"epochs": 5, "extend_epochs": 0}
-    assert epoch_limits(5, 3) == {"epochs": 5, "extend_epochs": 3} and epoch_limits(None, 0)["extend_epochs"] == 0
+    def limits(**options):
+        config = TrainConfig.from_options(dataset="borealtc", model="cnn", features="set_1", **options)
+        return config.epochs, config.extend_epochs
+
+    assert limits(epochs=None, extend_epochs=None) == (150, 150)  # the paper's 150 (+150)
+    assert limits(epochs=5) == (5, 0) and limits(epochs=5, extend_epochs=3) == (5, 3)
+    assert limits(extend_epochs=0) == (150, 0)
+    tuned = {"lr": 0.01, "seq_len": 40, "batch_size": 64, "conv_channels": 16}  # a <study>.best.json's params
+    config = TrainConfig.from_options(tuned, dataset="borealtc", model="cnn", features="set_1", lr=None, seq_len=30)
+    assert (config.lr, config.seq_len, config.batch_size, config.params) == (0.01, 30, 64, {"conv_channels": 16})
 
 
 def test_train_ensemble_prints_out_of_fold_validation(tmp_path):

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 import tempfile
+import traceback
 from collections.abc import Callable
 from dataclasses import replace
 from functools import wraps
@@ -15,11 +17,12 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from surfclass.baselines import BASELINES
+from surfclass import __version__
 from surfclass.datasets import list_datasets
 from surfclass.datasets.store import PreparedDataset, dataset_info, prepare
 from surfclass.errors import ConfigError, SurfclassError
 from surfclass.io import read_mapping
+from surfclass.models import BASELINES
 from surfclass.paths import resolve_workdir
 from surfclass.splits import PROTOCOLS, SplitConfig, get_split, split_path
 
@@ -31,14 +34,16 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 JsonOption = Annotated[bool, typer.Option("--json", help="Machine-readable output on stdout.")]
 PreparedArgument = Annotated[str, typer.Argument(help="A prepared dataset.")]
-ModelOption = Annotated[str, typer.Option(help="rnn, cnn, transformer or mamba.")]
+ModelOption = Annotated[str, typer.Option(help="gru (also: rnn), cnn, transformer or mamba.")]
 TrainModelOption = Annotated[
-    str, typer.Option(help=f"rnn, cnn, transformer, mamba, or a classical baseline: {', '.join(BASELINES)}.")
+    str, typer.Option(help=f"gru (also: rnn), cnn, transformer, mamba, or a baseline: {', '.join(BASELINES)}.")
 ]
 FeaturesOption = Annotated[str, typer.Option(help="Feature set (see `surfclass info`).")]
 ProtocolOption = Annotated[str, typer.Option(help=f"Split protocol: {', '.join(PROTOCOLS)}.")]
 ChunkSecondsOption = Annotated[float, typer.Option(help="Chunk duration of the paper protocol (s).")]
 SplitSeedOption = Annotated[int, typer.Option(help="Seed of the split.")]
+FoldsOption = Annotated[int, typer.Option(help="kfold and runs-kfold protocols: the number of test folds.")]
+FoldOption = Annotated[int, typer.Option(help="kfold and runs-kfold protocols: the test fold (0 … folds-1).")]
 GapSecondsOption = Annotated[
     float, typer.Option(help="Guard gap: drop the first seconds of a chunk that follows one of another subset.")
 ]
@@ -50,16 +55,74 @@ WorkdirOption = Annotated[
 ]
 
 
+#: `--verbose` of the current invocation (set by `global_options`)
+verbose = False
+#: the environment variable that, set to anything but 0, prints tracebacks as `--verbose` does
+DEBUG_ENV = "SURFCLASS_DEBUG"
+TRACEBACK_HINT = f"run with --verbose or {DEBUG_ENV}=1 for the traceback"
+#: what typer itself reports (usage errors, --help, explicit exits): never turned into an error line here
+TYPER_EXITS = (typer.Exit, typer.Abort, typer.TyperException)
+
+
+def print_version(value: bool) -> None:
+    if value:
+        print(f"surfclass {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def global_options(
+    verbose_option: Annotated[
+        bool, typer.Option("--verbose", help=f"On an error, print its traceback too (as {DEBUG_ENV}=1 does).")
+    ] = False,
+    version: Annotated[
+        bool,
+        typer.Option("--version", is_eager=True, callback=print_version, help="Print the version and exit."),
+    ] = False,
+) -> None:
+    """Surface classification from energy signals."""
+    global verbose
+    verbose = verbose_option
+
+
+def debugging() -> bool:
+    return verbose or os.environ.get(DEBUG_ENV, "") not in ("", "0")
+
+
+def report_error(exc: BaseException, as_json: bool = False) -> int:
+    """Print an error on stderr as one line (with its traceback under --verbose or SURFCLASS_DEBUG=1); its exit code.
+
+    A SurfclassError (bad input or arguments, named in its message) exits 2, an interrupt 130, any other
+    exception (a bug, or a library's error) 1, with the hint to rerun for the traceback. Under `--json` the
+    error is also printed on stdout as `{"error": …, "exit_code": …}`.
+    """
+    if debugging():
+        traceback.print_exception(exc, file=sys.stderr)
+    if isinstance(exc, KeyboardInterrupt):
+        message, code = "interrupted", 130
+    elif isinstance(exc, SurfclassError):
+        message, code = str(exc), 2
+    else:
+        message, code = f"{type(exc).__name__}" + (f": {exc}" if str(exc) else ""), 1
+    print(message if code == 130 else f"error: {message}", file=sys.stderr)
+    if code == 1 and not debugging():
+        print(TRACEBACK_HINT, file=sys.stderr)
+    if as_json:
+        print(json.dumps({"error": message, "exit_code": code}))
+    return code
+
+
 def reports_errors(command: F) -> F:
-    """Turn library errors into one clear line on stderr and exit code 2, without a traceback."""
+    """Turn any error of a command into one clear line on stderr and an exit code (`report_error`)."""
 
     @wraps(command)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return command(*args, **kwargs)
-        except SurfclassError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            raise typer.Exit(2) from None
+        except TYPER_EXITS:
+            raise
+        except (Exception, KeyboardInterrupt) as exc:
+            raise typer.Exit(report_error(exc, as_json=bool(kwargs.get("as_json")))) from None
 
     return wrapper  # type: ignore[return-value]
 
@@ -168,8 +231,8 @@ def split_command(
     proxy_fraction: Annotated[float, typer.Option(help="Tuning proxy share of the non-test part (paper).")] = 0.4,
     gap_seconds: GapSecondsOption = 0.0,
     seed: int = 69,
-    folds: Annotated[int, typer.Option(help="kfold and runs-kfold: the number of test folds.")] = 5,
-    fold: Annotated[int, typer.Option(help="kfold and runs-kfold: the fold tested.")] = 0,
+    folds: FoldsOption = 5,
+    fold: FoldOption = 0,
     seq_len: Annotated[
         int | None, typer.Option(help="Also count the windows of this length and the chunks too short for one.")
     ] = None,
@@ -271,7 +334,7 @@ def train_command(
     ensemble: Annotated[
         int, typer.Option(help="K > 1: a cross-fitted ensemble of K members, each validated on its own fold.")
     ] = 1,
-    folds: Annotated[int, typer.Option(help="kfold and runs-kfold protocols: the number of test folds.")] = 5,
+    folds: FoldsOption = 5,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
     resume: Annotated[bool, typer.Option(help="Continue an unfinished run from its last epoch.")] = False,
@@ -280,21 +343,10 @@ def train_command(
     as_json: JsonOption = False,
 ) -> None:
     """Train one model on one feature set; print the run directory (a bundle) and its metrics."""
-    from surfclass.models import list_models
     from surfclass.training import TrainConfig, train
 
-    valid = [*list_models(), *BASELINES]
-    if model not in valid:
-        raise ConfigError(f"unknown model {model!r}; valid models: {', '.join(valid)}")
-    hyper = read_params(params)
-    training_keys = {k: hyper.pop(k) for k in ("lr", "weight_decay", "batch_size") if k in hyper}
-    tuned_seq_len = hyper.pop("seq_len", None)
-    seq_len = seq_len or tuned_seq_len
-    if lr is not None:
-        training_keys["lr"] = lr
-    if batch_size is not None:
-        training_keys["batch_size"] = batch_size
-    config = TrainConfig(
+    config = TrainConfig.from_options(
+        read_params(params),
         dataset=dataset,
         model=model,
         features=features,
@@ -302,8 +354,10 @@ def train_command(
             protocol=protocol, chunk_seconds=chunk_seconds, seed=split_seed, folds=folds, gap_seconds=gap_seconds
         ),
         seq_len=seq_len,
-        params=hyper,
-        **epoch_limits(epochs, extend_epochs),
+        lr=lr,
+        batch_size=batch_size,
+        epochs=epochs,
+        extend_epochs=extend_epochs,
         early_stopping=early_stopping,
         seed=seed,
         train_stride=train_stride,
@@ -314,7 +368,6 @@ def train_command(
         ensemble=ensemble,
         threads=threads,
         device=device,
-        **training_keys,
     )
     if config.split.cross_validated:
         from surfclass.training.crossval import cross_validate
@@ -359,18 +412,6 @@ def print_crossval(path: Path, result: dict[str, Any], as_json: bool) -> None:
     )
 
 
-def epoch_limits(epochs: int | None, extend_epochs: int | None) -> dict[str, int]:
-    """`train`'s epochs: the paper's 150 (+150) by default; `--epochs N` alone trains at most N epochs."""
-    from surfclass.training.config import TrainConfig
-
-    if epochs is None:
-        return {
-            "epochs": TrainConfig.epochs,
-            "extend_epochs": TrainConfig.extend_epochs if extend_epochs is None else extend_epochs,
-        }
-    return {"epochs": epochs, "extend_epochs": 0 if extend_epochs is None else extend_epochs}
-
-
 @app.command("tune")
 @reports_errors
 def tune_command(
@@ -383,6 +424,8 @@ def tune_command(
     chunk_seconds: ChunkSecondsOption = 10.0,
     split_seed: SplitSeedOption = 69,
     gap_seconds: GapSecondsOption = 0.0,
+    folds: FoldsOption = 5,
+    fold: FoldOption = 0,
     trials: Annotated[int, typer.Option(help="Finished trials the study should hold.")] = 80,
     epochs: Annotated[int, typer.Option(help="Epoch budget per trial (Hyperband max resource).")] = 20,
     batch_size: int = 256,
@@ -410,7 +453,14 @@ def tune_command(
         features=features,
         stage=stage,
         seq_len=seq_len,
-        split=SplitConfig(protocol=protocol, chunk_seconds=chunk_seconds, seed=split_seed, gap_seconds=gap_seconds),
+        split=SplitConfig(
+            protocol=protocol,
+            chunk_seconds=chunk_seconds,
+            seed=split_seed,
+            gap_seconds=gap_seconds,
+            folds=folds,
+            fold=fold,
+        ),
         trials=trials,
         epochs=epochs,
         batch_size=batch_size,
@@ -421,7 +471,7 @@ def tune_command(
         design=design,
         threads=threads,
     )
-    result = tune(config, workdir=workdir, storage=storage, jobs=jobs)
+    result = tune(config, workdir=workdir, storage=storage, jobs=jobs, progress=not as_json)
     summary = {
         "study": result.study_name,
         "storage": result.storage,
@@ -480,7 +530,10 @@ def reproduce_command(
         float | None,
         typer.Option(help="Deep models tune and train with gradients clipped to this L2 norm (default: the budget's)."),
     ] = None,
-    protocol: Annotated[str, typer.Option(help="Comma-separated protocols: paper, runs.")] = "paper",
+    protocol: Annotated[
+        str, typer.Option(help=f"Comma-separated protocols: {', '.join(PROTOCOLS)} (kfold ones tune every fold).")
+    ] = "paper",
+    folds: FoldsOption = 5,
     seeds: Annotated[int, typer.Option(help="Training seeds per cell (mean ± std).")] = 1,
     models: Annotated[str | None, typer.Option(help="Comma-separated models (default: the four deep ones).")] = None,
     baselines: Annotated[bool, typer.Option(help="Add the classical baselines (gbm, minirocket) as columns.")] = False,
@@ -503,7 +556,7 @@ def reproduce_command(
     workdir: WorkdirOption = None,
 ) -> None:
     """Tune, train and evaluate every cell of a dataset's paper table; skip finished cells; write the tables."""
-    from surfclass.baselines import BASELINES
+    from surfclass.models import BASELINES
     from surfclass.reproduce import DEEP_MODELS, ReproduceConfig, Reproduction, get_budget, write_report
 
     chosen_budget = get_budget(budget)
@@ -523,6 +576,7 @@ def reproduce_command(
         chunk_seconds=chunk_seconds,
         split_seed=split_seed,
         gap_seconds=gap_seconds,
+        folds=folds,
         threads=threads,
         jobs=jobs,
         workers=workers,
@@ -584,7 +638,7 @@ def evaluate_command(
     as_json: JsonOption = False,
 ) -> None:
     """Recompute a bundle's metrics on its split: accuracy, per-class precision/recall/F1, confusion."""
-    from surfclass.evaluation.evaluate import evaluate_bundle
+    from surfclass.inference.evaluate import evaluate_bundle
 
     metrics = evaluate_bundle(run, role=role, workdir=workdir)
     if as_json:
@@ -632,6 +686,11 @@ def fetch_command(
         f"{result.downloaded_bytes / 1e6:.1f} MB downloaded)",
         soft_wrap=True,
     )
+    if result.dest_from.startswith("$"):
+        console.print(
+            f"  (into {result.dest_from}, the data folder every command reads; --dest DIR puts it elsewhere)",
+            soft_wrap=True,
+        )
     for name in result.missing:
         console.print(f"  missing upstream: {name}", soft_wrap=True)
     console.print(f"next: surfclass prepare {dataset} --source {result.source}", soft_wrap=True)
@@ -649,6 +708,9 @@ def predict_command(
     ] = None,
     out: Annotated[Path | None, typer.Option(help="Predictions CSV, written atomically (default: stdout).")] = None,
     hop: Annotated[int, typer.Option(help="Classify the windows ending at every hop-th row.")] = 1,
+    any_rate: Annotated[
+        bool, typer.Option(help="Predict even when a stream's times do not match the rate the bundle was trained on.")
+    ] = False,
     as_json: JsonOption = False,
 ) -> None:
     """Classify the windows of raw-channel CSV files: row and time of each window's last row, label, probabilities."""
@@ -656,6 +718,7 @@ def predict_command(
     from surfclass.inference.predictor import read_csv_input, write_csv_atomic
 
     predictor = load(bundle)
+    predictor.check_rates = not any_rate
     plan = predictor.inputs
     frames = {plan.clock.name: read_csv_input(input_file)}
     if len(plan.sources) > 2:
@@ -930,4 +993,10 @@ def bench_prepare_command(
 
 
 def main() -> None:
-    app()
+    """The `surfclass` entry point: errors that escape a command (or arise outside one) end as `report_error` does."""
+    try:
+        app()
+    except TYPER_EXITS:
+        raise
+    except (Exception, KeyboardInterrupt) as exc:
+        sys.exit(report_error(exc))

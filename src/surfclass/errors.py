@@ -2,7 +2,24 @@
 
 from __future__ import annotations
 
+import numbers
 from pathlib import Path
+
+
+def shown(value: object) -> str:
+    """A value as an error message shows it: numbers (numpy's too) as plain numbers, text quoted.
+
+    `repr` of a numpy scalar reads `np.float64(1.5)`; this gives `1.5` (and `'text'` for strings).
+    """
+    if isinstance(value, bool):
+        return str(value)
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        return repr(float(value))
+    if isinstance(value, str):
+        return repr(str(value))
+    return repr(value)
 
 
 class SurfclassError(Exception):

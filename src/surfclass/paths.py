@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 
 from surfclass.errors import ConfigError
+from surfclass.names import check_name
 
 DATA_ENV = "SURFCLASS_DATA"
 WORKDIR_ENV = "SURFCLASS_WORKDIR"
@@ -35,5 +36,5 @@ def resolve_source(folder: str, source: str | Path | None = None) -> Path:
 
 
 def prepared_dir(workdir: Path, dataset: str) -> Path:
-    """Folder of one prepared dataset inside a work directory."""
-    return workdir / "prepared" / dataset
+    """Folder of one prepared dataset inside a work directory (the name is checked: see `check_name`)."""
+    return workdir / "prepared" / check_name("dataset", dataset)

@@ -11,12 +11,12 @@ from sklearn.metrics import confusion_matrix
 from typer.testing import CliRunner
 
 import surfclass
-from surfclass.baselines import BASELINES, is_baseline
 from surfclass.cli import app
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
-from surfclass.evaluation.evaluate import evaluate_bundle
-from surfclass.models import list_models
+from surfclass.inference.evaluate import evaluate_bundle
+from surfclass.locks import LOCK_FILE
+from surfclass.models import BASELINES, is_baseline, list_models
 from surfclass.splits import SplitConfig
 from surfclass.training import TrainConfig, train
 from surfclass.training.data import window_data
@@ -77,7 +77,8 @@ def test_run_directory_and_metrics_match_the_deep_runs(baseline_run):
 def test_bundle_holds_no_pickle(baseline_run):
     files = {p.name for p in baseline_run.path.iterdir()}
     state = {"minirocket": {"model.safetensors"}, "gbm": {"lightgbm.txt"}}[baseline_run.path.name.split("-")[0]]
-    assert files == {"bundle.json", "config.json", "metrics.json", "confusion.png", "test_predictions.parquet", *state}
+    written = {"bundle.json", "config.json", "metrics.json", "confusion.png", "test_predictions.parquet"}
+    assert files == {*written, LOCK_FILE, *state}
     for path in baseline_run.path.iterdir():
         assert not path.read_bytes().startswith(b"\x80"), f"{path.name} looks like a pickle"
 

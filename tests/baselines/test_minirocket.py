@@ -47,6 +47,11 @@ def test_saved_model_restores_aeons_parameters_and_scores(tmp_path):
     assert set(state) == {"file", "alpha", "input_shape"} and state["input_shape"] == [4, 16]
     with pytest.raises(ValueError, match="number of channels"):
         restored.features(x[:, :, :3])
+    for shape in ([4, 10**9], [10**6, 16], [4], "4x16", [4.0, 16]):  # tampered: refused before any allocation
+        with pytest.raises(ConfigError, match=r"bundle.json: the MiniRocket `input_shape` must be"):
+            minirocket.load(tmp_path, {"params": params, "state": {**state, "input_shape": shape}})
+    with pytest.raises(ConfigError, match=r"n_kernels must be a whole number in 84 … 100000, got 1000000000"):
+        minirocket.load(tmp_path, {"params": {**params, "n_kernels": 10**9}, "state": state})
     del state["input_shape"]
     with pytest.raises(ConfigError, match=r"bundle.json: the MiniRocket model has no `input_shape`"):
         minirocket.load(tmp_path, {"params": params, "state": state})

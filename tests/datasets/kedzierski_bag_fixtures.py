@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from surfclass.datasets.kedzierski import IMU_COLUMNS
-from surfclass.datasets.kedzierski_bags import parse_values_cell
+from surfclass.datasets.sources.kedzierski import IMU_COLUMNS
+from surfclass.datasets.sources.kedzierski_bags import parse_values_cell
 
 BAG_EPOCH = 1_689_260_000.0  # bag record time (s) of the first IMU message's true sample time
 SENSOR_EPOCH_NS = 52_123_456_789_000  # sensor clock (ns) of the same instant

@@ -9,7 +9,7 @@ from hypothesis.extra.pandas import column, data_frames, range_indexes
 
 from surfclass.datasets import get_dataset
 from surfclass.datasets.base import RunSource, check_table
-from surfclass.datasets.borealtc import BorealTCLoader
+from surfclass.datasets.sources.borealtc import BorealTCLoader
 from surfclass.datasets.store import prepare
 from surfclass.errors import DataError
 from tests.datasets.borealtc_fixtures import write_borealtc_fixture

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from surfclass.datasets import get_dataset, get_loader
-from surfclass.datasets.belyaev_kushnarev import BelyaevKushnarevLoader, derive_energy_features, motor_models
+from surfclass.datasets.sources.belyaev_kushnarev import BelyaevKushnarevLoader, derive_energy_features, motor_models
 from surfclass.datasets.store import PreparedDataset, prepare
 from surfclass.errors import DataError
 from surfclass.features.kalman import kalman_filter

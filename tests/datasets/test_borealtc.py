@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from surfclass.datasets import get_dataset
-from surfclass.datasets.borealtc import derive_energy_features
+from surfclass.datasets.sources.borealtc import derive_energy_features
 from surfclass.datasets.store import PreparedDataset, dataset_info, prepare
 from tests.datasets.borealtc_fixtures import write_borealtc_fixture
 

@@ -5,8 +5,8 @@ import pandas as pd
 import pytest
 
 from surfclass.datasets import get_dataset
-from surfclass.datasets.borealtc import derive_energy_features
 from surfclass.datasets.simulator import ROBOT, SURFACES, write_demo_logs
+from surfclass.datasets.sources.borealtc import derive_energy_features
 from surfclass.datasets.store import PreparedDataset, dataset_info, prepare
 from surfclass.errors import DataError
 from surfclass.paths import DATA_ENV

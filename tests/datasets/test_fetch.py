@@ -144,9 +144,10 @@ def test_registered_fetch_sections() -> None:
 
 def test_default_destination(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     monkeypatch.delenv("SURFCLASS_DATA", raising=False)
-    assert resolve_dest() == Path("surfclass-data")
+    assert resolve_dest() == (Path("surfclass-data"), "default")
     monkeypatch.setenv("SURFCLASS_DATA", str(tmp_path))
-    assert resolve_dest() == tmp_path and resolve_dest("elsewhere") == Path("elsewhere")
+    assert resolve_dest() == (tmp_path, "$SURFCLASS_DATA")
+    assert resolve_dest("elsewhere") == (Path("elsewhere"), "argument")
 
 
 def test_zenodo_files_verified_by_listed_md5_then_skipped(server: Server, tmp_path: Path) -> None:
@@ -238,9 +239,9 @@ def tar_gz(members: dict[str, bytes]) -> bytes:
     return buffer.getvalue()
 
 
-def zip_bytes(members: dict[str, bytes]) -> bytes:
+def zip_bytes(members: dict[str, bytes], compression: int = zipfile.ZIP_STORED) -> bytes:
     buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w") as bundle:
+    with zipfile.ZipFile(buffer, "w", compression) as bundle:
         for name, body in members.items():
             bundle.writestr(name, body)
     return buffer.getvalue()
@@ -352,7 +353,51 @@ def test_cli_fetch(server: Server, tmp_path: Path) -> None:
     assert f"surfclass prepare belyaev-kushnarev --source {tmp_path / 'belyaev-kushnarev'}" in text.stdout
 
     offline = runner.invoke(app, ["fetch", "borealtc", "--dest", str(tmp_path), "--json"])  # closed local port
-    assert offline.exit_code == 2 and offline.stdout == ""
+    assert offline.exit_code == 2 and json.loads(offline.stdout)["exit_code"] == 2  # --json: the error as JSON too
     assert offline.stderr.startswith("error: cannot download borealtc") and "Traceback" not in offline.output
     manual = runner.invoke(app, ["fetch", "kedzierski-6w", "--dest", str(tmp_path)])
     assert manual.exit_code == 2 and "data.mendeley.com/datasets/j73s4z6mnv/1" in manual.stderr
+
+
+def test_a_server_sending_more_than_the_expected_size_is_cut_off(server: Server, tmp_path: Path) -> None:
+    bodies = serve_zenodo(server)
+    server.routes["/records/17165944/files/red.csv"] = bodies["red.csv"] * 1000  # the listing says the true size
+    with pytest.raises(DataError, match=r"red\.csv: the server sent more than its expected size, \d+ bytes"):
+        fetch("belyaev-kushnarev", tmp_path, base_url=server.url, progress=False)
+    assert not (tmp_path / "belyaev-kushnarev" / "red.csv").exists() and leftovers(tmp_path) == []
+
+
+def test_a_download_of_unknown_size_stops_at_the_cap(
+    server: Server, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(fetch_module, "MAX_UNKNOWN_DOWNLOAD_BYTES", 1000)
+    server.routes["/big.csv"] = b"x" * 5000
+    definition = borealtc_with_files([{"name": "big.csv", "url": f"{server.url}/big.csv"}])
+    with pytest.raises(DataError, match="more than the limit for a file of unknown size, 1000 bytes"):
+        fetch_definition(definition, tmp_path, base_url=server.url, progress=False)
+    assert leftovers(tmp_path) == []
+
+
+@pytest.mark.parametrize("kind", ["zip", "tar.gz"])
+def test_an_archive_that_expands_too_much_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kind: str
+) -> None:
+    monkeypatch.setattr(fetch_module, "UNPACK_SLACK_BYTES", 0)
+    members = {"data/zeros.csv": bytes(2_000_000), "data/small.csv": b"ok"}  # compresses a thousandfold
+    archive = tmp_path / f"bomb.{kind}"
+    archive.write_bytes(zip_bytes(members, zipfile.ZIP_DEFLATED) if kind == "zip" else tar_gz(members))
+    with pytest.raises(DataError, match=f"expands to more than {fetch_module.UNPACK_RATIO} times its size"):
+        unpack_archive(archive, tmp_path / "out", "data")
+    assert leftovers(tmp_path) == []
+    monkeypatch.setattr(fetch_module, "UNPACK_RATIO", 10_000)
+    assert sorted(unpack_archive(archive, tmp_path / "out", "data")) == ["small.csv", "zeros.csv"]
+
+
+def test_cli_fetch_says_when_it_downloads_into_the_data_folder(server: Server, tmp_path: Path) -> None:
+    serve_zenodo(server)
+    env = {fetch_module.BASE_URL_ENV: server.url, "SURFCLASS_DATA": str(tmp_path)}
+    result = CliRunner().invoke(app, ["fetch", "belyaev-kushnarev"], env=env)
+    assert result.exit_code == 0, result.output
+    assert "(into $SURFCLASS_DATA, the data folder every command reads; --dest DIR puts it elsewhere)" in result.stdout
+    quiet = CliRunner().invoke(app, ["fetch", "belyaev-kushnarev", "--dest", str(tmp_path)], env=env)
+    assert "$SURFCLASS_DATA" not in quiet.stdout

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from surfclass.datasets import get_dataset
-from surfclass.datasets.kedzierski_bags import parse_values_cell, process_bag
+from surfclass.datasets.sources.kedzierski_bags import parse_values_cell, process_bag
 from surfclass.datasets.store import PreparedDataset, prepare
 from surfclass.errors import ConfigError, DataError
 from tests.datasets.kedzierski_bag_fixtures import (

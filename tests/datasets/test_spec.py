@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from surfclass.datasets import get_dataset
-from surfclass.datasets.spec import load_spec
+from surfclass.datasets.spec.schema import load_spec
 from surfclass.datasets.store import PreparedDataset, dataset_info, prepare
 from surfclass.errors import ConfigError, DataError
 from surfclass.splits import SplitConfig, get_split, make_split
@@ -66,7 +66,7 @@ def test_end_to_end_prepare_split_windows(robot):
 
 def test_a_spec_dataset_trains_and_evaluates_unchanged(robot):
     prepared, _ = robot
-    from surfclass.evaluation.evaluate import evaluate_bundle
+    from surfclass.inference.evaluate import evaluate_bundle
     from surfclass.training import TrainConfig, train
 
     workdir = prepared.path.parent.parent
@@ -480,3 +480,49 @@ def test_the_example_spec_and_log_generator(tmp_path):
     assert {v: r["rate"] for v, r in result.manifest["views"].items()} == {"motors": 20.0, "imu": 50.0}
     view, features = prepared.feature_view("energy_imu")
     assert np.isfinite(view.array(features.columns)).all()
+
+
+@pytest.mark.parametrize("feature_set", ["energy", "energy_imu"])
+def test_a_spec_bundle_computes_the_prepared_features_from_the_robots_own_logs(robot, feature_set):
+    from tests.inference.conftest import untrained_predictor
+
+    prepared, source = robot
+    predictor = untrained_predictor(prepared, feature_set, seq_len=10)
+    folder = source / SURFACES[0] / "2024-05-01_0"
+    logs = {name: pd.read_csv(folder / f"{name}.csv") for name in ("motors", "imu")}  # t_ms, I_left, … stamp_us, …
+    streams = {s.name: logs[s.name] for s in predictor.inputs.sources}
+    frame = predictor.features(**streams) if len(streams) > 1 else predictor.features(streams["motors"])
+    view = prepared.view(prepared.feature_view(feature_set)[0].name)
+    start, stop = view.run_bounds[0]
+    expected = view.array(predictor.feature_names)[start:stop]
+    np.testing.assert_allclose(frame.values, expected, rtol=1e-5, atol=1e-6)
+    clock = predictor.inputs.clock
+    stream = predictor.stream()
+    events = sorted(
+        (row[s.time_column] / s.ticks_per_second, s is clock, s.name, row)
+        for s in predictor.inputs.sources
+        for row in logs[s.name].to_dict("records")
+    )
+    pushed = [stream.push(t, row, stream=name) for t, _, name, row in events]  # the robot's own column names
+    got = np.stack([p.probabilities for p in pushed if p is not None])
+    batch = predictor.predict_proba(**streams) if len(streams) > 1 else predictor.predict_proba(streams["motors"])
+    # the stream goes on holding the last motor sample where prepare (and batch) end the run one motor period on
+    np.testing.assert_allclose(got[: len(batch)], batch, atol=1e-5)
+
+
+def test_a_spec_bundle_names_the_robots_columns_when_one_is_missing(robot):
+    from tests.inference.conftest import untrained_predictor
+
+    prepared, source = robot
+    predictor = untrained_predictor(prepared, "energy", seq_len=10)
+    motors = pd.read_csv(source / SURFACES[0] / "2024-05-01_0" / "motors.csv").drop(columns="I_right")
+    with pytest.raises(
+        ConfigError, match=r"lacks column\(s\) 'curR'; the bundle reads the raw channels .*curR \(I_right in the logs\)"
+    ):
+        predictor.predict(motors)
+
+
+def test_an_exclude_that_matches_no_label_is_an_error_listing_the_labels(tmp_path):
+    source = write_robot_logs(tmp_path / "logs", runs=1, seconds=4)
+    with pytest.raises(DataError, match=r"exclude lists 'Tile', which no run has; the labels found are carpet, tile"):
+        prepare_spec(tmp_path, {**robot_spec(source=source), "exclude": ["Tile"]})

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from surfclass.datasets import get_dataset
-from surfclass.datasets.belyaev_kushnarev import motor_models
+from surfclass.datasets.sources.belyaev_kushnarev import motor_models
 from surfclass.errors import ConfigError
 from surfclass.features.kalman import RESET_COVARIANCE, MotorModel, gain_schedule, kalman_filter
 

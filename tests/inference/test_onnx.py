@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -94,3 +96,48 @@ def test_export_command(imu_bundle, tmp_path):
     assert wrong.exit_code == 2 and "unknown export format 'tflite'; supported: onnx" in wrong.stderr
     old = runner.invoke(app, ["export", str(imu_bundle), "--opset", "13"])
     assert old.exit_code == 2 and "opset must be >= 17" in old.stderr
+
+
+RUNTIME_ONLY = """
+import importlib.abc, json, sys
+BLOCKED = ("torch", "sklearn", "scipy", "optuna", "matplotlib")
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name.split(".")[0] in BLOCKED:
+            raise ImportError(f"{name} is not installed on this robot")
+sys.meta_path.insert(0, Block())
+import pandas as pd
+from surfclass.inference.onnx import load_onnx
+predictor = load_onnx(sys.argv[1], threads=1)
+frames = {name: pd.read_csv(path) for name, path in zip(("imu", "motors"), sys.argv[2:4])}
+table = predictor.predict_table(frames, hop=7)
+stream = predictor.stream(hop=7)
+events = sorted(
+    (t, rank, name, row)
+    for rank, (name, frame) in enumerate((("motors", frames["motors"]), ("imu", frames["imu"])))
+    for t, row in zip(frame["time"], frame[list(predictor.inputs.source(name).columns)].to_numpy())
+)
+pushed = [stream.push(t, row, stream=name) for t, _, name, row in events]
+probabilities = [p.probabilities.tolist() for p in pushed if p is not None]
+print(json.dumps({"table": table.filter(like="p_").to_numpy().tolist(), "stream": probabilities,
+                  "blocked": sorted(m for m in sys.modules if m.split(".")[0] in BLOCKED)}))
+"""
+
+
+@needs_onnxruntime
+def test_an_exported_bundle_predicts_and_streams_without_pytorch(imu_bundle, real_run, tmp_path):
+    exported = export_onnx(imu_bundle, tmp_path / "model.onnx")
+    paths = [tmp_path / f"{name}.csv" for name in ("imu", "motors")]
+    for path, name in zip(paths, ("imu", "motors"), strict=True):
+        real_run[name].to_csv(path, index=False)
+    script = tmp_path / "runtime_only.py"
+    script.write_text(RUNTIME_ONLY)
+    done = subprocess.run(
+        [sys.executable, str(script), str(exported), *map(str, paths)], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result["blocked"] == []
+    expected = surfclass.load(imu_bundle).predict_table(imu=real_run["imu"], motors=real_run["motors"], hop=7)
+    np.testing.assert_allclose(result["table"], expected.filter(like="p_").to_numpy(), atol=1e-4)
+    np.testing.assert_allclose(result["stream"][: len(expected)], result["table"], atol=1e-5)

@@ -98,7 +98,9 @@ def test_stream_errors_and_reset(imu_bundle, real_run):
 
 def test_soak_pushes_in_constant_memory(imu_bundle):
     """300 000 IMU samples (a motor sample every 10 s, a prediction every 500 rows), the last 50 000 traced."""
-    stream = surfclass.load(imu_bundle).stream(hop=500)
+    predictor = surfclass.load(imu_bundle)
+    predictor.check_rates = False  # a motor sample every 10 s, where the bundle trained on 6.5 Hz
+    stream = predictor.stream(hop=500)
     rng = np.random.default_rng(0)
     imu, motors = rng.normal(size=(1000, 6)), np.abs(rng.normal(size=(100, 4)))
 

@@ -82,3 +82,17 @@ def test_register_rejects_bad_builders() -> None:
     with pytest.raises(ConfigError, match=r"unknown hyper-parameters \['depth'\]"):
         register_model("_bad", defaults={"depth": 2})(lambda input_dim, num_classes, seq_len: nn.Identity())
     assert "_bad" not in list_models()
+
+
+def test_gru_is_an_alias_of_the_registered_rnn():
+    from surfclass.models import canonical_name, model_kind
+    from surfclass.training import TrainConfig
+    from surfclass.tuning import TuneConfig
+
+    assert canonical_name("gru") == "rnn" and canonical_name("cnn") == "cnn" and model_kind("gru") == "deep"
+    assert type(create_model("gru", 3, 2, 8)) is type(create_model("rnn", 3, 2, 8))
+    gru = TrainConfig(dataset="borealtc", model="gru", features="set_1")
+    assert gru == TrainConfig(dataset="borealtc", model="rnn", features="set_1") and gru.run_name().startswith("rnn-")
+    assert TuneConfig(dataset="borealtc", model="gru", features="set_1").study_name.startswith("borealtc-rnn-")
+    with pytest.raises(ConfigError, match=r"unknown model 'lstm'; valid models: cnn, mamba, rnn, transformer, gbm"):
+        TrainConfig(dataset="borealtc", model="lstm", features="set_1")

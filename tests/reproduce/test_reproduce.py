@@ -355,7 +355,9 @@ def test_bad_names_are_clear_errors(workdir):
     with pytest.raises(ConfigError, match="set_9"):
         Reproduction(ReproduceConfig("borealtc", TINY, feature_sets=("set_9",)), workdir)
     with pytest.raises(ConfigError, match="unknown protocol"):
-        ReproduceConfig("borealtc", TINY, protocols=("kfold",))
+        ReproduceConfig("borealtc", TINY, protocols=("kfolds",))
+    with pytest.raises(ConfigError, match="folds must be at least 2"):
+        ReproduceConfig("borealtc", TINY, protocols=("kfold",), folds=1)
     with pytest.raises(ConfigError, match="seeds must be >= 1"):
         ReproduceConfig("borealtc", TINY, seeds=0)
     with pytest.raises(ConfigError, match="workers must be >= 1"):
@@ -524,12 +526,14 @@ def test_a_resampling_reproduction_takes_only_the_baseline_cells_of_a_plain_tabl
         (
             {"split_seed": 7},
             ConfigError,
-            r"has seeds, split seed, chunk and gap seconds \(2, 7, 4\.0, 0\.0\); this .* \(2, 69, 4\.0, 0\.0\)",
+            r"has seeds, split seed, chunk and gap seconds, folds \(2, 7, 4\.0, 0\.0, 5\);"
+            r" this .* \(2, 69, 4\.0, 0\.0, 5\)",
         ),
         (
             {"gap_seconds": 1.0},
             ConfigError,
-            r"has seeds, split seed, chunk and gap seconds \(2, 69, 4\.0, 1\.0\); this .* \(2, 69, 4\.0, 0\.0\)",
+            r"has seeds, split seed, chunk and gap seconds, folds \(2, 69, 4\.0, 1\.0, 5\);"
+            r" this .* \(2, 69, 4\.0, 0\.0, 5\)",
         ),
         ({"dataset": "kedzierski-4w"}, ConfigError, r"old\.json is a table of 'kedzierski-4w', not of 'borealtc'"),
         ({"budget": {"name": "tiny", "width": 3}}, DataError, r"the table's budget is not a budget"),
@@ -612,3 +616,32 @@ def test_a_sobol_budget_names_its_studies_and_shares_the_baselines():
     assert sobol.for_tuning() == sobol and sobol.for_baselines() == TINY
     with pytest.raises(ConfigError, match="tuning_design must be random or sobol, not 'lhs'"):
         replace(TINY, tuning_design="lhs")
+
+
+def test_a_kfold_reproduction_tunes_every_fold_on_its_own_part_and_pools_their_tests(workdir, tmp_path):
+    config = replace(
+        finished_config(), protocols=("kfold",), folds=3, seeds=1, models=("cnn", "gbm"), feature_sets=("set_1",)
+    )
+    reproduction = reproduce(config, workdir)
+    stage1 = [r for r in reproduction.stage1_records() if r["protocol"] == "kfold"]
+    assert sorted(r["fold"] for r in stage1) == [0, 1, 2]
+    studies = {reproduction.stage1_path("kfold", "cnn", "pro", fold) for fold in range(3)}
+    assert len({path.parent.parent for path in studies}) == 3  # each fold's tuning apart
+    for model in ("cnn", "gbm"):
+        record = next(r for r in reproduction.cell_records() if (r["model"], r["protocol"]) == (model, "kfold"))
+        assert record["protocol"] == "kfold" and [f["fold"] for f in record["folds"]] == [0, 1, 2]
+        (run,) = record["runs"]
+        folds = run["folds"]
+        assert [f["run"] for f in folds] == sorted({f["run"] for f in folds}, key=[f["run"] for f in folds].index)
+        assert run["test_windows"] == sum(f["test_windows"] for f in folds) == sum(map(sum, run["test_confusion"]))
+        pooled_correct = sum(f["test_accuracy"] * f["test_windows"] for f in folds)
+        assert run["test_accuracy"] == pytest.approx(pooled_correct / run["test_windows"])
+        assert run["test_interval"][0] <= run["test_accuracy"] <= run["test_interval"][1]
+        if model == "cnn":  # each fold trains with the window length its own stage 1 chose
+            by_fold = {r["fold"]: r["seq_len"] for r in stage1 if r["model"] == "cnn"}
+            assert [f["seq_len"] for f in folds] == [by_fold[k] for k in range(3)]
+            assert len(record["tuning"]["folds"]) == 3
+    table = write_report(reproduction, tmp_path / "kfold")["md"].read_text()
+    assert "## kfold protocol" in table and "3-fold cross-validation over 4-s chunks" in table
+    assert "| kfold fold 2 | cnn |" in table
+    assert reproduce(config, workdir).pending() == 0

@@ -16,8 +16,8 @@ from safetensors.torch import load_file
 
 import surfclass
 from surfclass.errors import ConfigError
-from surfclass.evaluation.evaluate import evaluate_bundle
 from surfclass.inference import WEIGHTS_FILE
+from surfclass.inference.evaluate import evaluate_bundle
 from surfclass.splits import SplitConfig
 from surfclass.training import TrainConfig, train
 from surfclass.training.data import window_data

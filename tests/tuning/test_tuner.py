@@ -2,6 +2,7 @@
 trials of dead workers."""
 
 import json
+import re
 import time
 from datetime import datetime, timedelta
 from pathlib import Path
@@ -250,3 +251,14 @@ def test_a_sobol_design_gives_each_study_its_own_space_filling_start(tmp_path):
     )
     with pytest.raises(ConfigError, match="unknown design 'grid'; expected one of random, sobol"):
         TuneConfig(dataset="borealtc", model="cnn", features="set_1", design="grid")
+
+
+def test_progress_prints_a_line_per_finished_trial(workdir, capsys):
+    config = TuneConfig(dataset="borealtc", model="cnn", features="set_2", split=SPLIT, trials=3, epochs=3, seed=5)
+    tune(config, workdir=workdir, progress=True)
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("trial ")]
+    assert len(lines) == 3 and lines[-1].endswith("(3/3 finished; best " + lines[-1].split("best ")[1])
+    pattern = r"trial \d+ (complete, proxy_val loss [\d.]+|pruned at epoch \d+) \(\d/3 finished.*\)"
+    assert all(re.fullmatch(pattern, line) for line in lines)
+    tune(config, workdir=workdir, progress=True)
+    assert "trial" not in capsys.readouterr().err  # a finished study trains nothing and prints nothing

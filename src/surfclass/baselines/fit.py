@@ -15,20 +15,19 @@ from typing import Any
 
 import numpy as np
 
-from surfclass.baselines import baseline_module
 from surfclass.baselines.base import BaselineModel
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.evaluation.chunks import assign_chunks, chunk_report, predictions_frame, write_predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.plots import plot_confusion
-from surfclass.inference.bundle import BUNDLE_FILE, FORMAT_VERSION, library_versions
+from surfclass.inference.meta import BUNDLE_FILE, FORMAT_VERSION, bundle_meta, library_versions
 from surfclass.inference.predictor import BATCH_SIZE
 from surfclass.io import write_json_atomic
+from surfclass.models import baseline_module
 from surfclass.progress import STDERR
 from surfclass.training.config import TrainConfig
 from surfclass.training.data import window_data
-from surfclass.training.trainer import bundle_meta
 from surfclass.windows import WindowSet
 
 #: window length when none is given: the dataset's CNN length for the view, as the deep comparison uses
@@ -89,7 +88,7 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
     metrics["test"].update(chunk_report(chunked, len(classes), data.view.rate))
     plot_confusion(metrics["test"]["confusion"], classes, run_dir / "confusion.png", title)
     write_json_atomic(run_dir / "metrics.json", metrics)
-    meta = bundle_meta(config, prepared, data, params, metrics)
+    meta = bundle_meta(config.to_dict(), prepared, data, params, metrics)
     meta["model"]["state"] = model.save(run_dir)
     versions = {**library_versions(), **{name: version(name) for name in LIBRARIES[config.model]}}
     write_json_atomic(run_dir / BUNDLE_FILE, {"format": FORMAT_VERSION, **meta, "versions": versions})

@@ -30,7 +30,7 @@ from threadpoolctl import threadpool_limits
 from surfclass.baselines.base import window_features
 from surfclass.baselines.ridge import fit_ridge
 from surfclass.errors import ConfigError
-from surfclass.inference.bundle import BUNDLE_FILE
+from surfclass.inference.meta import BUNDLE_FILE, MAX_SEQ_LEN
 from surfclass.inference.predictor import BATCH_SIZE
 from surfclass.io import replacing
 from surfclass.progress import STDERR
@@ -183,6 +183,11 @@ def fit(
     return MiniRocketModel(transform, arrays, ridge.alpha, ridge.val_errors)
 
 
+#: the largest MiniRocket a bundle may describe: input channels and kernels (aeon's default is 10,000)
+MAX_CHANNELS = 1_000
+MAX_KERNELS = 100_000
+
+
 def load(run_dir: Path, model: dict[str, Any]) -> MiniRocketModel:
     """The model saved by `MiniRocketModel.save`.
 
@@ -195,8 +200,19 @@ def load(run_dir: Path, model: dict[str, Any]) -> MiniRocketModel:
             f"{run_dir / BUNDLE_FILE}: the MiniRocket model has no `input_shape`: it was written by an older"
             " surfclass; fit it again"
         )
+    shape, kernels = state["input_shape"], model["params"].get("n_kernels")
+    sane_shape = isinstance(shape, list) and len(shape) == 2 and all(type(n) is int for n in shape)
+    if not (sane_shape and 1 <= shape[0] <= MAX_CHANNELS and 9 <= shape[1] <= MAX_SEQ_LEN):
+        raise ConfigError(
+            f"{run_dir / BUNDLE_FILE}: the MiniRocket `input_shape` must be [channels ≤ {MAX_CHANNELS},"
+            f" 9 ≤ time points ≤ {MAX_SEQ_LEN}], got {shape!r}"
+        )
+    if type(kernels) is not int or not 84 <= kernels <= MAX_KERNELS:
+        raise ConfigError(
+            f"{run_dir / BUNDLE_FILE}: n_kernels must be a whole number in 84 … {MAX_KERNELS}, got {kernels!r}"
+        )
     tensors = load_file(str(run_dir / state["file"]))
-    transform = _transform(model["params"], None, 0).fit(np.zeros((1, *state["input_shape"]), np.float32))
+    transform = _transform(model["params"], None, 0).fit(np.zeros((1, *shape), np.float32))
     transform.parameters = tuple(tensors[f"minirocket.{name}"] for name in PARAMETERS)
     arrays = {name: tensors[f"ridge.{name}"] for name in ("feature_mean", "feature_scale", "coef", "intercept")}
     return MiniRocketModel(transform, arrays, float(state["alpha"]), {})

@@ -7,9 +7,11 @@ from typing import Any
 
 from numpy.typing import NDArray
 
-from surfclass.baselines import baseline_module
 from surfclass.baselines.base import BaselineModel
+from surfclass.errors import ConfigError, SurfclassError
+from surfclass.inference.meta import first_line
 from surfclass.inference.predictor import BasePredictor
+from surfclass.models import baseline_module
 from surfclass.splits.scaling import scale, scaler_from_dict
 
 
@@ -31,6 +33,14 @@ class BaselinePredictor(BasePredictor):
 
 
 def load_baseline(run_dir: Path, meta: dict[str, Any]) -> BaselinePredictor:
-    """The predictor of a baseline bundle (its bundle.json read into `meta`)."""
-    model = baseline_module(meta["model"]["name"]).load(run_dir, meta["model"])
+    """The predictor of a baseline bundle; `meta` is its bundle.json, validated (`surfclass.inference.bundle.read_meta`:
+    the state file is a regular file inside `run_dir`). A state its library cannot rebuild is a ConfigError."""
+    name, state = meta["model"]["name"], meta["model"]["state"]
+    module = baseline_module(name)
+    try:
+        model = module.load(run_dir, meta["model"])
+    except SurfclassError:
+        raise
+    except Exception as exc:  # LightGBM, safetensors, aeon and malformed state entries each raise their own errors
+        raise ConfigError(f"{run_dir / state['file']}: cannot rebuild the {name} model ({first_line(exc)})") from None
     return BaselinePredictor(model, meta, run_dir)

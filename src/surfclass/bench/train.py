@@ -69,7 +69,7 @@ def bench_train(
 
 def _fit_minirocket(data: WindowData, threads: int) -> str:
     """Fit MiniRocket (2,000 training windows, 1,008 kernels) with `threads`; numba's threading layer then."""
-    from surfclass.baselines import baseline_module
+    from surfclass.models import baseline_module
 
     minirocket = baseline_module("minirocket")
     windows = data.windows["train"]

@@ -9,6 +9,7 @@ from typing import Any
 import yaml
 
 from surfclass.errors import ConfigError
+from surfclass.names import check_name
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,7 @@ class DatasetDefinition:
         return self.constants[name].value
 
     def feature_set(self, name: str) -> FeatureSet:
+        check_name("feature set", name)
         if name not in self.feature_sets:
             raise ConfigError(
                 f"dataset {self.name!r} has no feature set {name!r}; known: {', '.join(self.feature_sets)}"
@@ -90,21 +92,34 @@ class DatasetDefinition:
         }
 
 
+def checked_name(origin: str, kind: str, value: str) -> str:
+    """`check_name`, its error prefixed with the file that defines the name."""
+    try:
+        return check_name(kind, value)
+    except ConfigError as exc:
+        raise ConfigError(f"{origin}: {exc}") from None
+
+
 def parse_definition(raw: dict[str, Any], origin: str) -> DatasetDefinition:
     """Build a definition from its YAML mapping; `origin` names the file in error messages."""
     required = ("name", "folder", "loader", "classes", "views", "feature_sets")
     for key in required:
         if key not in raw:
             raise ConfigError(f"{origin}: missing key {key!r}")
+    checked_name(origin, "dataset", raw["name"])
+    checked_name(origin, "dataset folder", raw["folder"])
     classes = tuple(raw["classes"])
     if list(classes) != sorted(classes):
         raise ConfigError(f"{origin}: classes must be listed in alphabetical order (label codes follow it)")
     views = {
-        name: ViewSpec(name=name, rate=float(spec["rate"]), description=spec.get("description", ""))
+        checked_name(origin, "view", name): ViewSpec(
+            name=name, rate=float(spec["rate"]), description=spec.get("description", "")
+        )
         for name, spec in raw["views"].items()
     }
     feature_sets = {}
     for name, spec in raw["feature_sets"].items():
+        checked_name(origin, "feature set", name)
         if spec["view"] not in views:
             raise ConfigError(f"{origin}: feature set {name!r} names unknown view {spec['view']!r}")
         feature_sets[name] = FeatureSet(name=name, view=spec["view"], columns=tuple(spec["columns"]))

@@ -38,7 +38,6 @@ import hashlib
 import json
 import os
 import re
-import shutil
 import stat
 import tarfile
 import tempfile
@@ -59,7 +58,7 @@ from surfclass import __version__
 from surfclass.datasets import get_dataset
 from surfclass.datasets.definition import DatasetDefinition
 from surfclass.errors import ConfigError, DataError
-from surfclass.io import replacing
+from surfclass.io import as_umask_allows, replacing
 from surfclass.paths import DATA_ENV
 from surfclass.progress import STDERR
 
@@ -67,6 +66,11 @@ BASE_URL_ENV = "SURFCLASS_FETCH_BASE_URL"
 DEFAULT_DEST = "surfclass-data"
 TIMEOUT_S = 30.0  # per connection attempt and per read
 CHUNK_BYTES = 1 << 20
+#: the most bytes written for a download whose size is not known beforehand
+MAX_UNKNOWN_DOWNLOAD_BYTES = 16 << 30
+#: an archive may unpack to at most this many times its own size (plus `UNPACK_SLACK_BYTES`): a zip bomb stops
+UNPACK_RATIO = 200
+UNPACK_SLACK_BYTES = 64 << 20
 LFS_POINTER = b"version https://git-lfs.github.com/spec/"
 LFS_POINTER_MAX_BYTES = 1024
 ARCHIVE_SUFFIXES = (".zip", ".tar.gz", ".tgz")
@@ -150,6 +154,8 @@ class FetchResult:
     """Outcome of a fetch: the source folder for `prepare` and what is in it."""
 
     source: Path
+    #: where the download folder came from: "argument", "$SURFCLASS_DATA" or "default"
+    dest_from: str = "argument"
     files: list[str] = field(default_factory=list)  # files of the source folder written or verified now
     downloaded_bytes: int = 0
     skipped: list[str] = field(default_factory=list)  # entries already present with a matching checksum
@@ -158,6 +164,7 @@ class FetchResult:
     def to_dict(self) -> dict[str, Any]:
         return {
             "source": str(self.source),
+            "dest_from": self.dest_from,
             "files": self.files,
             "downloaded_bytes": self.downloaded_bytes,
             "skipped": self.skipped,
@@ -169,11 +176,14 @@ class NotOnServer(ConfigError):
     """The server has no such file (HTTP 404 or 410, or an LFS object it does not serve)."""
 
 
-def resolve_dest(dest: str | Path | None = None) -> Path:
-    """Download folder: the argument, else `$SURFCLASS_DATA` (so `prepare` finds the data), else `./surfclass-data`."""
+def resolve_dest(dest: str | Path | None = None) -> tuple[Path, str]:
+    """Download folder: the argument, else `$SURFCLASS_DATA` (so `prepare` finds the data), else `./surfclass-data`;
+    and which of them it is (`FetchResult.dest_from`), so that a download into `$SURFCLASS_DATA` is said."""
     if dest is not None:
-        return Path(dest)
-    return Path(os.environ.get(DATA_ENV) or DEFAULT_DEST)
+        return Path(dest), "argument"
+    if os.environ.get(DATA_ENV):
+        return Path(os.environ[DATA_ENV]), f"${DATA_ENV}"
+    return Path(DEFAULT_DEST), "default"
 
 
 def member_path(name: str) -> PurePosixPath | None:
@@ -325,16 +335,29 @@ class Downloader:
         except (OSError, HTTPException) as exc:
             raise self.unreachable(url, f"download of {what} interrupted: {exc!r}") from None
 
-    def stream(self, url: str, what: str, target: Path) -> tuple[Path, Digest]:
-        """Download `url` to a temporary file beside `target`, hashing on the way; the caller owns the file."""
+    def stream(self, url: str, what: str, target: Path, size: int | None = None) -> tuple[Path, Digest]:
+        """Download `url` to a temporary file beside `target`, hashing on the way; the caller owns the file.
+
+        At most `size` bytes (the expected size, when known; else `MAX_UNKNOWN_DOWNLOAD_BYTES`) are written: a
+        server sending more is refused as soon as it does, the partial file deleted."""
+        limit = size if size is not None else MAX_UNKNOWN_DOWNLOAD_BYTES
+        written = 0
         sha256, md5 = hashlib.sha256(), hashlib.md5(usedforsecurity=False)
         with self.open(url, what) as response:  # connect first: no folder or file is made when that fails
             target.parent.mkdir(parents=True, exist_ok=True)
             fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
             tmp = Path(name)
+            as_umask_allows(tmp)
             try:
                 with os.fdopen(fd, "wb") as out:
                     while block := self.read(response, url, what):
+                        written += len(block)
+                        if written > limit:
+                            cap = "its expected size" if size is not None else "the limit for a file of unknown size"
+                            raise DataError(
+                                f"the server sent more than {cap}, {limit} bytes; the partial download was deleted",
+                                file=target,
+                            )
                         out.write(block)
                         sha256.update(block)
                         md5.update(block)
@@ -375,7 +398,7 @@ class Downloader:
             self.result.files.extend(unpack_archive(target, self.plan.target, entry.unpack))
 
     def download(self, entry: FileEntry, target: Path) -> None:
-        tmp, actual = self.stream(entry.url, entry.name, target)
+        tmp, actual = self.stream(entry.url, entry.name, target, entry.expected.size)
         try:
             pointer = read_lfs_pointer(tmp) if self.plan.lfs_url else None
             if pointer is None:
@@ -387,7 +410,7 @@ class Downloader:
                 self.result.skipped.append(entry.name)
                 return
             lfs_url = str(self.plan.lfs_url).format(name=entry.name, ref=self.plan.ref)
-            tmp, actual = self.stream(lfs_url, f"{entry.name} (Git LFS object)", target)
+            tmp, actual = self.stream(lfs_url, f"{entry.name} (Git LFS object)", target, expected.size)
             self.install(tmp, actual, expected, target)
         except BaseException:
             tmp.unlink(missing_ok=True)
@@ -435,10 +458,18 @@ class Downloader:
         return self.result
 
 
-def write_member(source: IO[bytes], path: Path) -> None:
-    """Copy an archive member to `path` through a temporary file beside it."""
+def write_member(source: IO[bytes], path: Path, budget: list[int], archive: Path) -> None:
+    """Copy an archive member to `path` through a temporary file beside it, taking its bytes from `budget[0]`
+    (what the archive may still unpack); a member that would exceed it stops the unpacking."""
     with replacing(path, suffix=".part") as tmp, open(tmp, "wb") as out:
-        shutil.copyfileobj(source, out, CHUNK_BYTES)
+        while block := source.read(CHUNK_BYTES):
+            budget[0] -= len(block)
+            if budget[0] < 0:
+                raise DataError(
+                    f"refusing to unpack: it expands to more than {UNPACK_RATIO} times its size (a zip bomb?)",
+                    file=archive,
+                )
+            out.write(block)
 
 
 def unpack_archive(archive: Path, target: Path, prefix: str = "") -> list[str]:
@@ -449,6 +480,7 @@ def unpack_archive(archive: Path, target: Path, prefix: str = "") -> list[str]:
     Returns the extracted names relative to `target`, in archive order.
     """
     root = target.resolve()
+    budget = [UNPACK_RATIO * archive.stat().st_size + UNPACK_SLACK_BYTES]  # bytes it may still write
     if prefix and not prefix.endswith("/"):
         prefix += "/"
 
@@ -477,7 +509,7 @@ def unpack_archive(archive: Path, target: Path, prefix: str = "") -> list[str]:
                 for info, out in plan:
                     if out is not None:
                         with bundle.open(info) as source:
-                            write_member(source, out)
+                            write_member(source, out, budget, archive)
                         written.append(out.relative_to(root).as_posix())
         else:
             with tarfile.open(archive, "r:*") as bundle:
@@ -488,7 +520,7 @@ def unpack_archive(archive: Path, target: Path, prefix: str = "") -> list[str]:
                         if source is None:
                             raise DataError(f"member {member.name!r} cannot be read", file=archive)
                         with source:
-                            write_member(source, out)
+                            write_member(source, out, budget, archive)
                         written.append(out.relative_to(root).as_posix())
     except (zipfile.BadZipFile, tarfile.TarError, EOFError) as exc:
         raise DataError(f"is not a readable archive ({exc})", file=archive) from None
@@ -506,12 +538,15 @@ def fetch_definition(
 
     A `manual` dataset raises a ConfigError with its download instructions.
     """
-    plan = fetch_plan(definition, resolve_dest(dest))
+    folder, dest_from = resolve_dest(dest)
+    plan = fetch_plan(definition, folder)
     if plan.method == "manual":
         instructions = plan.instructions.format(home=plan.home, target=plan.target, name=plan.dataset)
         raise ConfigError(f"{plan.dataset} cannot be downloaded automatically: {instructions or plan.by_hand()}")
     with download_bar(progress) as bar:
-        return Downloader(plan, base_url or os.environ.get(BASE_URL_ENV) or None, bar).run()
+        result = Downloader(plan, base_url or os.environ.get(BASE_URL_ENV) or None, bar).run()
+    result.dest_from = dest_from
+    return result
 
 
 def fetch(

@@ -21,12 +21,20 @@ import pandas as pd
 
 from surfclass import __version__
 from surfclass.datasets import get_dataset, get_loader
-from surfclass.datasets.base import Loader
+from surfclass.datasets.base import Loader, require_regular_file
 from surfclass.datasets.definition import DatasetDefinition, FeatureSet, parse_definition
-from surfclass.datasets.generic import open_spec
 from surfclass.datasets.simulator import write_demo_logs
+from surfclass.datasets.spec.loader import open_spec
 from surfclass.errors import ConfigError, DataError
-from surfclass.io import atomic_directory, read_json, sha256_file, sha256_json, write_json_atomic
+from surfclass.io import (
+    atomic_directory,
+    read_json,
+    remove_stale_staging,
+    sha256_file,
+    sha256_json,
+    write_json_atomic,
+)
+from surfclass.locks import LOCKS_DIR, exclusive
 from surfclass.paths import DATA_ENV, prepared_dir, resolve_source, resolve_workdir
 from surfclass.progress import track
 
@@ -104,13 +112,33 @@ def prepare_definition(
     unless `force`. The output folder is replaced whole and only after every run was read, so a failure
     leaves the previous state untouched.
     """
+    root = resolve_workdir(workdir)
+    target = prepared_dir(root, definition.name)
+    busy = f"dataset {definition.name} is being prepared in {target.parent}"
+    with exclusive(root / LOCKS_DIR / f"prepare-{definition.name}.lock", busy, "wait for it to finish"):
+        return prepare_locked(definition, loader, source_dir, target, options or {}, progress, force)
+
+
+def prepare_locked(
+    definition: DatasetDefinition,
+    loader: Loader,
+    source_dir: Path,
+    target: Path,
+    options: dict[str, Any],
+    progress: bool,
+    force: bool,
+) -> PrepareResult:
+    """`prepare_definition` once this process holds the prepared dataset's lock (one `prepare` at a time)."""
     name = definition.name
-    target = prepared_dir(resolve_workdir(workdir), name)
-    options = options or {}
+    remove_stale_staging(target)  # left by a killed prepare
     stored_definition = definition_record(definition)
     runs = loader.discover(definition, source_dir)
-    files = [*loader.index_files(definition, source_dir), *(p for r in runs for p in r.files.values())]
-    files = list(dict.fromkeys(files))  # each once: runs may share a file (Belyaev–Kushnarev cuts files into runs)
+    owners: list[tuple[Path, str | None]] = [(p, None) for p in loader.index_files(definition, source_dir)]
+    owners += [(p, r.name) for r in runs for p in r.files.values()]
+    for path, run_name in owners:
+        require_regular_file(path, run_name)  # before hashing opens it (a FIFO would block)
+    # each file once: runs may share a file (Belyaev–Kushnarev cuts files into runs)
+    files = list(dict.fromkeys(path for path, _ in owners))
     inputs = {
         str(p.relative_to(source_dir)): {"sha256": sha256_file(p), "bytes": p.stat().st_size}
         for p in track(files, "hashing inputs", enabled=progress)

@@ -1,1 +1,1 @@
-"""Energy features and multi-rate alignment."""
+"""Energy features, multi-rate alignment and the input plans of raw channels."""

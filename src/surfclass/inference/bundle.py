@@ -4,35 +4,44 @@
 length, scaler statistics, class names, split and protocol, data fingerprint, the dataset
 definition (constants, derived features) and prepare options, metrics and the versions of the
 package and its libraries. No pickle is written or read.
+
+Loading trusts nothing in the directory: `surfclass.inference.meta.validate_meta` checks bundle.json
+(format, keys, types, bounds, scaler, dataset name, and that every file it names is a regular file inside
+the bundle directory), then the weights file's header is read and the model bundle.json describes is built on
+the meta device and compared with it, so no memory is allocated for a model that the weights do not
+match. Every problem is a one-line ConfigError naming the file.
 """
 
 from __future__ import annotations
 
-import platform
-from importlib.metadata import version
+import math
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from safetensors import SafetensorError
+from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file
+from torch import nn
+from torch.nn.modules.module import register_module_parameter_registration_hook
 
-from surfclass.baselines import is_baseline
 from surfclass.errors import ConfigError
+from surfclass.inference.meta import (
+    BUNDLE_FILE,
+    FORMAT_VERSION,
+    WEIGHTS_FILE,
+    bundle_dir,
+    first_line,
+    library_versions,
+    read_meta,
+)
 from surfclass.inference.predictor import BasePredictor
-from surfclass.io import read_json, save_tensors_atomic, write_json_atomic
-from surfclass.models import create_model
+from surfclass.io import save_tensors_atomic, write_json_atomic
+from surfclass.models import baseline_function, create_model, is_baseline
 from surfclass.models.ensemble import Ensemble
-
-BUNDLE_FILE = "bundle.json"
-WEIGHTS_FILE = "model.safetensors"
-FORMAT_VERSION = 1
-
-
-def library_versions() -> dict[str, str]:
-    names = ["surfclass", "torch", "numpy", "pandas", "scikit-learn", "safetensors"]
-    return {"python": platform.python_version(), **{n: version(n) for n in names}}
 
 
 def save_bundle(run_dir: Path, model: torch.nn.Module, meta: dict[str, Any]) -> None:
@@ -64,43 +73,120 @@ class Predictor(BasePredictor):
         return torch.softmax(self.model(torch.from_numpy(self.scale_windows(windows))), dim=-1).numpy()
 
 
-def bundle_dir(path: str | Path) -> Path:
-    """The bundle directory of `path` (the directory or its bundle.json); a ConfigError if it holds none."""
-    path = Path(path)
-    run_dir = path.parent if path.name == BUNDLE_FILE else path
-    if not (run_dir / BUNDLE_FILE).is_file():
-        raise ConfigError(f"{run_dir} is not a bundle (no {BUNDLE_FILE}); a run that did not finish has none")
-    return run_dir
+def weights_shapes(path: Path) -> dict[str, tuple[int, ...]]:
+    """The tensor names and shapes in a safetensors file's header; the tensors themselves are not read.
+
+    safetensors checks the header against the file (its length, JSON, dtypes, and that the tensors' byte
+    ranges cover the file exactly), so an empty, truncated or padded file, or a garbage header, is refused.
+    """
+    try:
+        with safe_open(str(path), framework="pt") as handle:
+            names = handle.keys()  # the handle itself is not iterable
+            return {name: tuple(handle.get_slice(name).get_shape()) for name in names}
+    except (OSError, SafetensorError) as exc:
+        raise ConfigError(f"{path}: not a valid safetensors file ({first_line(exc)})") from None
+
+
+class ParameterBudgetExceeded(Exception):
+    """A model under construction registered more parameters than its budget."""
+
+
+@contextmanager
+def parameter_budget(tensors: int, numbers: int) -> Iterator[None]:
+    """Stop building models in this thread (ParameterBudgetExceeded) once they register more than `tensors`
+    parameters or more than `numbers` parameter elements in all."""
+    thread, seen = threading.get_ident(), [0, 0]
+
+    def count(module: nn.Module, name: str, parameter: nn.Parameter) -> None:
+        if threading.get_ident() != thread:
+            return
+        seen[0] += 1
+        seen[1] += parameter.numel()
+        if seen[0] > tensors or seen[1] > numbers:
+            raise ParameterBudgetExceeded
+
+    handle = register_module_parameter_registration_hook(count)
+    try:
+        yield
+    finally:
+        handle.remove()
+
+
+def build_model(meta: dict[str, Any], source: str | Path = BUNDLE_FILE) -> nn.Module:
+    """The untrained model that validated bundle metadata describes (one network or an ensemble of members);
+    hyper-parameters that build none give a ConfigError naming `source`."""
+    model = meta["model"]
+
+    def member() -> nn.Module:
+        return create_model(
+            model["name"],
+            input_dim=len(meta["features"]["columns"]),
+            num_classes=len(meta["classes"]),
+            seq_len=meta["seq_len"],
+            **model["params"],
+        )
+
+    try:
+        ensemble = model.get("ensemble")
+        return Ensemble([member() for _ in range(ensemble["members"])]) if ensemble else member()
+    except (ConfigError, TypeError, ValueError, ArithmeticError, RuntimeError) as exc:
+        raise ConfigError(
+            f"{source}: cannot build the {model['name']} model it describes ({first_line(exc)})"
+        ) from None
+
+
+def _first_difference(expected: dict[str, tuple[int, ...]], found: dict[str, tuple[int, ...]]) -> str | None:
+    """How the tensors found in a weights file first differ from those the model expects; None if they agree."""
+    missing = [name for name in expected if name not in found]
+    unexpected = [name for name in found if name not in expected]
+    for names, what in ((missing, "no tensor"), (unexpected, "unexpected tensor")):
+        if names:
+            more = f" and {len(names) - 1} more" if len(names) > 1 else ""
+            return f"{what} {names[0]!r}{more}"
+    for name, shape in expected.items():
+        if found[name] != shape:
+            return f"tensor {name!r} has shape {list(found[name])}, the model needs {list(shape)}"
+    return None
+
+
+def check_weights(meta: dict[str, Any], weights: Path) -> None:
+    """A ConfigError unless `weights` holds exactly the tensors (names and shapes) of the model that validated
+    bundle metadata describes.
+
+    Only the file's header is read, and the model is built on the meta device (no memory), giving up as soon
+    as it has far more parameters than the file: no hyper-parameter can make loading allocate.
+    """
+    shapes = weights_shapes(weights)
+    numbers = sum(math.prod(shape) for shape in shapes.values())
+    mismatch = f"{weights}: does not hold the weights {BUNDLE_FILE} describes"
+    try:
+        with torch.device("meta"), parameter_budget(2 * len(shapes) + 16, 2 * numbers + 1_000_000):
+            model = build_model(meta, weights.parent / BUNDLE_FILE)
+    except ParameterBudgetExceeded:
+        raise ConfigError(
+            f"{mismatch} (its model has far more parameters than the file's {len(shapes)} tensors of {numbers} numbers)"
+        ) from None
+    difference = _first_difference({n: tuple(t.shape) for n, t in model.state_dict().items()}, shapes)
+    if difference is not None:
+        raise ConfigError(f"{mismatch} ({difference})")
 
 
 def load(path: str | Path) -> BasePredictor:
     """Rebuild the PyTorch predictor of a bundle directory (or its bundle.json); a baseline's for a baseline bundle.
 
-    `surfclass.inference.onnx.load_onnx` gives the same predictor running onnxruntime instead.
+    bundle.json is validated and the weights file's header checked against it before anything is built
+    (see the module docstring). `surfclass.inference.onnx.load_onnx` gives the same predictor running
+    onnxruntime instead.
     """
     run_dir = bundle_dir(path)
-    meta = read_json(run_dir / BUNDLE_FILE)
+    meta = read_meta(run_dir)
     if is_baseline(meta["model"]["name"]):
-        from surfclass.baselines.predictor import load_baseline
-
-        return load_baseline(run_dir, meta)
-
-    def member() -> torch.nn.Module:
-        return create_model(
-            meta["model"]["name"],
-            input_dim=len(meta["features"]["columns"]),
-            num_classes=len(meta["classes"]),
-            seq_len=int(meta["seq_len"]),
-            **meta["model"]["params"],
-        )
-
-    ensemble = meta["model"].get("ensemble")
-    model = Ensemble([member() for _ in range(ensemble["members"])]) if ensemble else member()
+        return baseline_function("load")(run_dir, meta)
+    weights = run_dir / WEIGHTS_FILE
+    check_weights(meta, weights)
+    model = build_model(meta, run_dir / BUNDLE_FILE)
     try:
-        model.load_state_dict(load_file(str(run_dir / WEIGHTS_FILE)))
-    except (RuntimeError, OSError, SafetensorError) as exc:  # missing, unreadable or mismatched weights
-        first = str(exc).strip().splitlines()[0]
-        raise ConfigError(
-            f"{run_dir / WEIGHTS_FILE}: does not hold the weights bundle.json describes ({first})"
-        ) from None
+        model.load_state_dict(load_file(str(weights)))
+    except (RuntimeError, OSError, SafetensorError) as exc:  # the file changed since its header was checked
+        raise ConfigError(f"{weights}: does not hold the weights {BUNDLE_FILE} describes ({first_line(exc)})") from None
     return Predictor(model, meta, run_dir)

@@ -7,6 +7,9 @@ exporter (`dynamo=False`), opset 17 by default, which handles all four models (G
 TransformerEncoder, the pure-PyTorch Mamba2 path) without workarounds; `check_export` compares
 onnxruntime with PyTorch. The model file carries the bundle's metadata (bundle.json) and the sha256
 of its weights, so an `OnnxPredictor` needs the .onnx file only.
+
+Running an exported model (`load_onnx`, `OnnxPredictor`) needs numpy, pandas and onnxruntime, not PyTorch:
+the export functions import it when they run.
 """
 
 from __future__ import annotations
@@ -17,17 +20,20 @@ import json
 import warnings
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import torch
 from numpy.typing import NDArray
-from torch import nn
 
 from surfclass.errors import ConfigError
-from surfclass.inference.bundle import WEIGHTS_FILE, Predictor, bundle_dir, load
+from surfclass.inference.meta import WEIGHTS_FILE, bundle_dir, bundle_file, first_line, validate_meta
 from surfclass.inference.predictor import BasePredictor
 from surfclass.io import replacing, sha256_file
+
+if TYPE_CHECKING:
+    from torch import nn
+
+    from surfclass.inference.bundle import Predictor
 
 ONNX_FILE = "model.onnx"
 DEFAULT_OPSET = 17
@@ -46,19 +52,22 @@ def require(module: str, purpose: str) -> ModuleType:
         raise ConfigError(f"{purpose} needs the {module} package: {INSTALL_HINT}") from None
 
 
-class ExportedModel(nn.Module):
-    """Unscaled feature windows → (logits, probabilities): the bundle's scaler, model and softmax."""
+def exported_model(predictor: Predictor) -> nn.Module:
+    """Unscaled feature windows → (logits, probabilities): the bundle's scaler, model and softmax as one module."""
+    import torch
 
-    def __init__(self, predictor: Predictor) -> None:
-        super().__init__()
-        self.model = predictor.model.eval()
-        self.register_buffer("mean", torch.from_numpy(predictor.mean))
-        self.register_buffer("scale", torch.from_numpy(predictor.scale))
+    class ExportedModel(torch.nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.model = predictor.model.eval()
+            self.register_buffer("mean", torch.from_numpy(predictor.mean))
+            self.register_buffer("scale", torch.from_numpy(predictor.scale))
 
-    def forward(self, windows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(batch, seq_len, features) → logits and probabilities (batch, classes)."""
-        logits = self.model((windows - self.mean) / self.scale)
-        return logits, torch.softmax(logits, dim=-1)
+        def forward(self, windows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+            logits = self.model((windows - self.mean) / self.scale)
+            return logits, torch.softmax(logits, dim=-1)
+
+    return ExportedModel().eval()
 
 
 def synthetic_windows(predictor: BasePredictor, count: int, seed: int = 0) -> NDArray:
@@ -71,6 +80,8 @@ def synthetic_windows(predictor: BasePredictor, count: int, seed: int = 0) -> ND
 
 def require_deep(predictor: BasePredictor) -> Predictor:
     """The predictor itself if it runs a PyTorch model; a ConfigError for a classical baseline's bundle."""
+    from surfclass.inference.bundle import Predictor
+
     if not isinstance(predictor, Predictor):
         raise ConfigError(
             f"{predictor.meta['model']['name']} is a classical baseline: ONNX export and the latency benchmark "
@@ -81,10 +92,12 @@ def require_deep(predictor: BasePredictor) -> Predictor:
 
 def onnx_bytes(predictor: Predictor, opset: int = DEFAULT_OPSET) -> bytes:
     """The serialised ONNX model of a PyTorch predictor, with the bundle metadata attached."""
+    import torch
+
     onnx = require("onnx", "ONNX export")
     if opset < DEFAULT_OPSET:
         raise ConfigError(f"opset must be >= {DEFAULT_OPSET} (LayerNormalization, used by the models), got {opset}")
-    module = ExportedModel(predictor).eval()
+    module = exported_model(predictor)
     example = torch.from_numpy(synthetic_windows(predictor, 2))
     buffer = io.BytesIO()
     with warnings.catch_warnings(), torch.no_grad():
@@ -112,6 +125,8 @@ def onnx_bytes(predictor: Predictor, opset: int = DEFAULT_OPSET) -> bytes:
 
 def export_onnx(bundle: str | Path, out: str | Path | None = None, opset: int = DEFAULT_OPSET) -> Path:
     """Export a bundle's model to ONNX (default `<bundle>/model.onnx`), written atomically; returns the path."""
+    from surfclass.inference.bundle import load
+
     predictor = require_deep(load(bundle))
     target = Path(out) if out is not None else bundle_dir(bundle) / ONNX_FILE
     data = onnx_bytes(predictor, opset)
@@ -130,11 +145,19 @@ class OnnxPredictor(BasePredictor):
             options.intra_op_num_threads = threads
             options.inter_op_num_threads = 1
         source = model if isinstance(model, bytes) else str(model)
-        self.session = ort.InferenceSession(source, sess_options=options, providers=["CPUExecutionProvider"])
+        label = "the model" if isinstance(model, bytes) else str(model)
+        try:
+            self.session = ort.InferenceSession(source, sess_options=options, providers=["CPUExecutionProvider"])
+        except Exception as exc:  # onnxruntime raises its own types: unreadable, not ONNX, unsupported
+            raise ConfigError(f"{label}: onnxruntime cannot load it ({first_line(exc)})") from None
         properties = self.session.get_modelmeta().custom_metadata_map
         if META_KEY not in properties:
-            raise ConfigError(f"{model if not isinstance(model, bytes) else 'the model'} was not exported by surfclass")
-        super().__init__(json.loads(properties[META_KEY]), path)
+            raise ConfigError(f"{label} was not exported by surfclass")
+        try:
+            meta = json.loads(properties[META_KEY])
+        except ValueError as exc:
+            raise ConfigError(f"{label}: its {META_KEY} metadata is not JSON ({first_line(exc)})") from None
+        super().__init__(validate_meta(meta, source=f"{label} ({META_KEY} metadata)"), path)
         self.weights_sha256 = properties.get(WEIGHTS_KEY)
 
     def _probabilities(self, windows: NDArray) -> NDArray:
@@ -156,12 +179,14 @@ def load_onnx(path: str | Path, threads: int | None = None) -> OnnxPredictor:
         return OnnxPredictor(path, threads)
     run_dir = bundle_dir(path)
     exported = run_dir / ONNX_FILE
-    if exported.is_file():
-        predictor = OnnxPredictor(exported, threads, run_dir)
-        if predictor.weights_sha256 != sha256_file(run_dir / WEIGHTS_FILE):
+    if exported.is_file() or exported.is_symlink():
+        predictor = OnnxPredictor(bundle_file(run_dir, ONNX_FILE), threads, run_dir)
+        if predictor.weights_sha256 != sha256_file(bundle_file(run_dir, WEIGHTS_FILE)):
             raise ConfigError(f"{exported} was exported from other weights than {run_dir / WEIGHTS_FILE}; export again")
         return predictor
-    return OnnxPredictor(onnx_bytes(load(run_dir)), threads, run_dir)
+    from surfclass.inference.bundle import load  # no model.onnx: export it in memory (needs PyTorch)
+
+    return OnnxPredictor(onnx_bytes(require_deep(load(run_dir))), threads, run_dir)
 
 
 def check_export(predictor: Predictor, exported: OnnxPredictor, windows: NDArray | None = None) -> dict[str, Any]:
@@ -169,6 +194,8 @@ def check_export(predictor: Predictor, exported: OnnxPredictor, windows: NDArray
 
     Without `windows`, 256 synthetic ones drawn from the bundle's scaler statistics.
     """
+    import torch
+
     windows = synthetic_windows(predictor, 256) if windows is None else np.asarray(windows, dtype=np.float32)
     with torch.inference_mode():
         logits = predictor.model(torch.from_numpy(predictor.scale_windows(windows))).numpy()

@@ -41,10 +41,27 @@ class BasePredictor:
     def __init__(self, meta: dict[str, Any], path: Path | None = None) -> None:
         self.meta = meta
         self.path = path
+        #: refuse raw input (batch or stream) whose times do not match each stream's trained rate
+        #: (within a factor `RATE_FACTOR`); set False to predict on such data anyway
+        self.check_rates = True
+
+    def __repr__(self) -> str:
+        model = self.meta["model"]
+        members = model.get("ensemble", {}).get("members")
+        return (
+            f"{type(self).__name__}(model={model['name']!r}{f', members={members}' if members else ''}, "
+            f"dataset={self.meta['dataset']!r}, features={self.meta['features']['name']!r}, "
+            f"seq_len={self.seq_len}, classes={self.classes}, path={str(self.path) if self.path else None!r})"
+        )
 
     @property
     def classes(self) -> list[str]:
         return list(self.meta["classes"])
+
+    @property
+    def classes_(self) -> NDArray:
+        """The class names as an array, in the order of the probability columns (scikit-learn's convention)."""
+        return np.asarray(self.classes)
 
     @property
     def feature_names(self) -> list[str]:
@@ -127,7 +144,7 @@ class BasePredictor:
             if len(plan.sources) > 1:
                 raise ConfigError("with several streams, columns= must map each stream name to its column names")
             named = {plan.clock.name: columns}
-        return compute_features(plan, streams, named)
+        return compute_features(plan, streams, named, check_rates=self.check_rates)
 
     def _frame_windows(self, frame: FeatureFrame, hop: int) -> tuple[NDArray, NDArray]:
         """The windows (n, seq_len, features) ending at rows seq_len−1, seq_len−1+hop, … and those rows.
@@ -197,11 +214,15 @@ class BasePredictor:
         table.update({f"p_{name}": probabilities[:, k] for k, name in enumerate(self.classes)})
         return pd.DataFrame(table)
 
-    def stream(self, hop: int = 1) -> StreamingPredictor:
-        """A streaming predictor: push raw samples one at a time, get a prediction every `hop` rows."""
+    def stream(self, hop: int = 1, delay: float = 0.0) -> StreamingPredictor:
+        """A streaming predictor: push raw samples one at a time, get a prediction every `hop` rows.
+
+        `delay` (s): how long a clock-stream sample may wait for the other streams to reach its time
+        (`math.inf`: any order of the streams; see `surfclass.inference.stream`).
+        """
         from surfclass.inference.stream import StreamingPredictor
 
-        return StreamingPredictor(self, hop=hop)
+        return StreamingPredictor(self, hop=hop, delay=delay)
 
 
 def write_csv_atomic(table: pd.DataFrame, path: Path) -> None:

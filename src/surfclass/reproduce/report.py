@@ -18,7 +18,8 @@ from surfclass.evaluation.plots import plot_confusion, save_figure
 from surfclass.io import read_json, write_json_atomic, write_text_atomic
 from surfclass.paths import resolve_workdir
 from surfclass.reproduce.provenance import computed_at, git_commit, machine
-from surfclass.reproduce.runner import Reproduction, is_deep
+from surfclass.reproduce.runner import Reproduction, fold_text, is_deep
+from surfclass.splits import KFOLD_PROTOCOLS, PROTOCOLS
 
 MODEL_TITLES = {
     "rnn": "RNN",
@@ -31,6 +32,11 @@ MODEL_TITLES = {
 PROTOCOL_TEXT = {
     "paper": "paper chunk split ({chunk:g}-s chunks of each run, stratified 80/20 train/test, split seed {seed})",
     "runs": "run-level split (whole runs to train/validation/test, stratified, split seed {seed}; no run shared)",
+    "kfold": "{folds}-fold cross-validation over {chunk:g}-s chunks of each run (stratified, split seed {seed}): each"
+    " fold tuned and trained on its own non-test chunks, the folds' test predictions pooled (every window tested"
+    " once); ± is the std over seeds, the interval is over test chunks",
+    "runs-kfold": "{folds}-fold cross-validation over whole runs (stratified, split seed {seed}; no run shared): each"
+    " fold tuned and trained on its own non-test runs, the folds' test predictions pooled",
 }
 #: how the header names the metric that keeps a run's weights and stops it early
 MONITOR_TEXT = {
@@ -99,13 +105,14 @@ def header(
     return {
         "dataset": config.dataset,
         "table": reproduction.reference.table if reproduction.reference else None,
-        "protocols": sorted({row["protocol"] for row in summary}, key=["paper", "runs"].index),
+        "protocols": sorted({row["protocol"] for row in summary}, key=PROTOCOLS.index),
         "budget": budget.to_dict(),
         "train_stride_rows": strides,
         "seeds": config.seeds,
         "split_seed": config.split_seed,
         "chunk_seconds": config.chunk_seconds,
         "gap_seconds": config.gap_seconds,
+        **({"folds": config.folds} if set(config.protocols) & set(KFOLD_PROTOCOLS) else {}),
         "data_fingerprint": reproduction.prepared.fingerprint,
         "surfclass_version": __version__,
         "commit": git_commit(),
@@ -162,10 +169,11 @@ def protocol_section(
     cell = {(r["features"], r["model"]): r for r in rows}
     head = ["Feature set", *(MODEL_TITLES.get(m, m) for m in deep), "Mean", "Best"]
     head += [f"{MODEL_TITLES.get(m, m)} (time)" for m in baselines]
-    gap = reproduction.config.gap_seconds
+    config = reproduction.config
+    gap = config.gap_seconds
     gap_text = f" A guard gap drops the first {gap:g} s of a chunk that follows one of another subset." if gap else ""
     lines = [f"## {protocol} protocol", "", PROTOCOL_TEXT[protocol].format(
-        chunk=reproduction.config.chunk_seconds, seed=reproduction.config.split_seed) + gap_text, ""]  # fmt: skip
+        chunk=config.chunk_seconds, seed=config.split_seed, folds=config.folds) + gap_text, ""]  # fmt: skip
     if with_paper:
         lines += ["Each cell: our test accuracy (the paper's value).", ""]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -325,8 +333,8 @@ def markdown(
         lines.append("|---|---|---|---|---|---|---|")
         for r in stage1:
             lines.append(
-                f"| {r['protocol']} | {r['model']} | {r['view']} | {r['features']} | {r['seq_len']} |"
-                f" {r['seq_seconds']:.2f} | {r['default_seq_len']} |"
+                f"| {r['protocol']}{fold_text(r.get('fold'))} | {r['model']} | {r['view']} | {r['features']} |"
+                f" {r['seq_len']} | {r['seq_seconds']:.2f} | {r['default_seq_len']} |"
             )
         lines.append("")
     return "\n".join(lines)
@@ -387,7 +395,8 @@ def plot_confusions(reproduction: Reproduction, records: list[dict[str, Any]], f
 def plot_vs_paper(reproduction: Reproduction, rows: list[dict[str, Any]], path: Path) -> Path | None:
     """Our accuracy against the paper's, one point per cell and protocol."""
     reference = reproduction.reference
-    if reference is None or not any(reference.value(r["features"], r["model"]) is not None for r in rows):
+    compared = [r for r in rows if r["protocol"] in ("paper", "runs")]  # the paper reports these two protocols
+    if reference is None or not any(reference.value(r["features"], r["model"]) is not None for r in compared):
         return None
     figure, axes = plt.subplots(figsize=(5.5, 5))
     for protocol, marker in (("paper", "o"), ("runs", "x")):

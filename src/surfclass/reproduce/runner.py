@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import statistics
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, wait
@@ -24,18 +25,18 @@ from typing import Any, NamedTuple
 
 import optuna
 
-from surfclass.baselines import BASELINES, baseline_module, is_baseline
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError, DataError
 from surfclass.io import read_json, write_json_atomic
-from surfclass.models import list_models
+from surfclass.models import BASELINES, baseline_module, is_baseline, list_models
 from surfclass.paths import resolve_workdir
 from surfclass.reproduce.budgets import Budget
 from surfclass.reproduce.provenance import stamp
 from surfclass.reproduce.reference import Reference, reference_for
 from surfclass.splits import KFOLD_PROTOCOLS, PROTOCOLS, SplitConfig
 from surfclass.training.config import TrainConfig
-from surfclass.training.trainer import train
+from surfclass.training.crossval import pool_folds
+from surfclass.training.trainer import RunResult, train
 from surfclass.tuning import TuneConfig, finished_trial_seconds, tune
 
 #: the paper's four deep models, in its column order
@@ -57,6 +58,7 @@ class ReproduceConfig:
     chunk_seconds: float = 10.0
     split_seed: int = 69
     gap_seconds: float = 0.0
+    folds: int = 5  # kfold protocols: test folds; each fold is tuned on its own non-test part (nested)
     threads: int | None = None
     jobs: int = 1  # tuning worker processes per study
     workers: int = 1  # processes computing different chains (protocol, model, view) at once
@@ -66,20 +68,26 @@ class ReproduceConfig:
             raise ConfigError(f"seeds must be >= 1, got {self.seeds}")
         if self.workers < 1:
             raise ConfigError(f"workers must be >= 1, got {self.workers}")
-        tables = [p for p in PROTOCOLS if p not in KFOLD_PROTOCOLS]
-        unknown = [p for p in self.protocols if p not in tables]
+        unknown = [p for p in self.protocols if p not in PROTOCOLS]
         if unknown or not self.protocols:
-            cross = (
-                " (cross-validate one cell with `surfclass train --protocol kfold`)"
-                if set(unknown) & set(KFOLD_PROTOCOLS)
-                else ""
-            )
-            raise ConfigError(f"unknown protocol(s) {unknown}; expected some of {', '.join(tables)}{cross}")
+            raise ConfigError(f"unknown protocol(s) {unknown}; expected some of {', '.join(PROTOCOLS)}")
+        for protocol in self.protocols:
+            self.split(protocol)  # folds out of range are named here
 
-    def split(self, protocol: str) -> SplitConfig:
+    def split(self, protocol: str, fold: int = 0) -> SplitConfig:
+        """The split of `protocol`; of its test fold `fold` for the cross-validation protocols."""
+        folds = {"folds": self.folds, "fold": fold} if protocol in KFOLD_PROTOCOLS else {}
         return SplitConfig(
-            protocol=protocol, chunk_seconds=self.chunk_seconds, seed=self.split_seed, gap_seconds=self.gap_seconds
+            protocol=protocol,
+            chunk_seconds=self.chunk_seconds,
+            seed=self.split_seed,
+            gap_seconds=self.gap_seconds,
+            **folds,
         )
+
+    def folds_of(self, protocol: str) -> list[int | None]:
+        """The test folds tuned and trained one by one: each fold of a cross-validation, else one (None)."""
+        return list(range(self.folds)) if protocol in KFOLD_PROTOCOLS else [None]
 
 
 def read_record(path: Path, *keys: str) -> dict[str, Any]:
@@ -190,20 +198,22 @@ class Reproduction:
         self.provenance = stamp()
 
     # -- layout ---------------------------------------------------------------------------------
-    def protocol_folder(self, folder: Path, protocol: str) -> Path:
-        """The records of a protocol; a split other than its default (chunk length, seed) has its own."""
-        tag = self.config.split(protocol).tag
+    def protocol_folder(self, folder: Path, protocol: str, fold: int | None = None) -> Path:
+        """The records of a protocol; a split other than its default (chunk length, seed) has its own. A
+        cross-validation keeps each test fold's tuning apart (`fold`) and its pooled cells together (None)."""
+        split = self.config.split(protocol, fold or 0)
+        tag = split.tag if fold is not None else split.pooled_tag
         return folder / (f"{protocol}-{tag}" if tag else protocol)
 
-    def stage1_path(self, protocol: str, model: str, view: str) -> Path:
-        return self.protocol_folder(self.tuning_folder, protocol) / "seq_len" / f"{model}-{view}.json"
+    def stage1_path(self, protocol: str, model: str, view: str, fold: int | None = None) -> Path:
+        return self.protocol_folder(self.tuning_folder, protocol, fold) / "seq_len" / f"{model}-{view}.json"
 
     def cell_path(self, protocol: str, model: str, features: str) -> Path:
         folder = self.folder if is_deep(model) else self.baseline_folder
         return self.protocol_folder(folder, protocol) / "cells" / f"{model}-{features}.json"
 
-    def storage(self, protocol: str) -> str:
-        path = self.protocol_folder(self.tuning_folder, protocol) / "studies.db"
+    def storage(self, protocol: str, fold: int | None = None) -> str:
+        path = self.protocol_folder(self.tuning_folder, protocol, fold) / "studies.db"
         path.parent.mkdir(parents=True, exist_ok=True)
         return f"sqlite:///{path.resolve()}"
 
@@ -212,12 +222,13 @@ class Reproduction:
         for protocol in self.config.protocols:
             for view, features in self.plan.representative.items():
                 for model in filter(is_deep, self.plan.models):
-                    yield (
-                        f"{protocol} {model} window length on {features}",
-                        Chain(protocol, model, view),
-                        self.stage1_path(protocol, model, view),
-                        lambda p=protocol, m=model, v=view, f=features: self.tune_seq_len(p, m, v, f),
-                    )
+                    for fold in self.config.folds_of(protocol):
+                        yield (
+                            f"{protocol}{fold_text(fold)} {model} window length on {features}",
+                            Chain(protocol, model, view),
+                            self.stage1_path(protocol, model, view, fold),
+                            lambda p=protocol, m=model, v=view, f=features, k=fold: self.tune_seq_len(p, m, v, f, k),
+                        )
             for features in self.plan.sets:
                 for model in self.plan.models:
                     yield (
@@ -261,7 +272,8 @@ class Reproduction:
                     self.on_step(label, read_record(path))
 
         for protocol in self.config.protocols:  # the workers would race to create the tables of a new storage
-            optuna.storages.RDBStorage(self.storage(protocol))
+            for fold in self.config.folds_of(protocol):
+                optuna.storages.RDBStorage(self.storage(protocol, fold))
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(min(self.config.workers, len(chains)), mp_context=context) as pool:
             futures = [pool.submit(run_chain, self.chain_config(chain, threads), self.workdir) for chain in chains]
@@ -309,10 +321,12 @@ class Reproduction:
         """The stage-1 records of the table's deep models and views, of every protocol found."""
         records = []
         for protocol in PROTOCOLS:
-            for path in sorted((self.protocol_folder(self.tuning_folder, protocol) / "seq_len").glob("*.json")):
-                record = read_record(path, "seq_len")
-                if record.get("model") in self.plan.models and record.get("view") in self.plan.representative:
-                    records.append(record)
+            for fold in self.config.folds_of(protocol):
+                folder = self.protocol_folder(self.tuning_folder, protocol, fold) / "seq_len"
+                for path in sorted(folder.glob("*.json")):
+                    record = read_record(path, "seq_len")
+                    if record.get("model") in self.plan.models and record.get("view") in self.plan.representative:
+                        records.append(record)
         return records
 
     def import_table(self, path: str | Path) -> tuple[int, int]:
@@ -341,11 +355,17 @@ class Reproduction:
                 f"{config.dataset} has {self.prepared.fingerprint[:12]}); prepare the same source and options",
                 file=path,
             )
-        ours = (config.seeds, config.split_seed, config.chunk_seconds, config.gap_seconds)
-        theirs = (table["seeds"], table["split_seed"], table["chunk_seconds"], table.get("gap_seconds", 0.0))
+        ours = (config.seeds, config.split_seed, config.chunk_seconds, config.gap_seconds, config.folds)
+        theirs = (
+            table["seeds"],
+            table["split_seed"],
+            table["chunk_seconds"],
+            table.get("gap_seconds", 0.0),
+            table.get("folds", config.folds),
+        )
         if theirs != ours:
             raise ConfigError(
-                f"{path} has seeds, split seed, chunk and gap seconds {theirs}; this reproduction uses {ours}"
+                f"{path} has seeds, split seed, chunk and gap seconds, folds {theirs}; this reproduction uses {ours}"
             )
         try:
             budget = Budget(**table["budget"])
@@ -378,7 +398,9 @@ class Reproduction:
         return written, present
 
     # -- steps ----------------------------------------------------------------------------------
-    def tune_config(self, protocol: str, model: str, features: str, stage: str, seq_len: int | None) -> TuneConfig:
+    def tune_config(
+        self, protocol: str, model: str, features: str, stage: str, seq_len: int | None, fold: int | None = None
+    ) -> TuneConfig:
         budget = self.config.budget
         view = self.plan.views[features]
         return TuneConfig(
@@ -386,7 +408,7 @@ class Reproduction:
             model=model,
             features=features,
             stage=stage,
-            split=self.config.split(protocol),
+            split=self.config.split(protocol, fold or 0),
             seq_len=seq_len,
             trials=budget.seq_len_trials if stage == "seq_len" else budget.params_trials,
             epochs=budget.seq_len_epochs if stage == "seq_len" else budget.params_epochs,
@@ -399,8 +421,8 @@ class Reproduction:
             tag=budget.for_tuning().key,
         )
 
-    def run_study(self, tune_config: TuneConfig, protocol: str) -> dict[str, Any]:
-        storage = self.storage(protocol)
+    def run_study(self, tune_config: TuneConfig, protocol: str, fold: int | None = None) -> dict[str, Any]:
+        storage = self.storage(protocol, fold)
         result = tune(tune_config, workdir=self.workdir, storage=storage, jobs=self.config.jobs)
         study = optuna.load_study(study_name=result.study_name, storage=storage)
         return {
@@ -413,12 +435,15 @@ class Reproduction:
             "seconds": finished_trial_seconds(study),
         }
 
-    def tune_seq_len(self, protocol: str, model: str, view: str, features: str) -> dict[str, Any]:
-        study = self.run_study(self.tune_config(protocol, model, features, "seq_len", None), protocol)
+    def tune_seq_len(
+        self, protocol: str, model: str, view: str, features: str, fold: int | None = None
+    ) -> dict[str, Any]:
+        study = self.run_study(self.tune_config(protocol, model, features, "seq_len", None, fold), protocol, fold)
         seq_len = int(study["best_params"]["seq_len"])
         rate = self.prepared.view(view).rate
         return {
             "protocol": protocol,
+            **({"fold": fold} if fold is not None else {}),
             "model": model,
             "view": view,
             "features": features,
@@ -428,69 +453,132 @@ class Reproduction:
             "tuning": study,
         }
 
-    def run_cell(self, protocol: str, model: str, features: str) -> dict[str, Any]:
-        budget = self.config.budget
+    def tune_cell(self, protocol: str, model: str, features: str, fold: int | None) -> CellTuning:
+        """A deep model's stage-2 study on one set (with its stage-1 length); a baseline's defaults."""
+        if not is_deep(model):
+            return CellTuning(None, {}, TrainConfig.lr, None)
         view = self.plan.views[features]
-        rate = self.prepared.view(view).rate
-        tuning: dict[str, Any] | None = None
-        seq_len, params, lr = None, {}, TrainConfig.lr
-        if is_deep(model):
-            seq_len = read_record(self.stage1_path(protocol, model, view), "seq_len")["seq_len"]
-            tuning = self.run_study(self.tune_config(protocol, model, features, "params", seq_len), protocol)
-            params = dict(tuning["best_params"])
-            lr = params.pop("lr")
+        seq_len = read_record(self.stage1_path(protocol, model, view, fold), "seq_len")["seq_len"]
+        study = self.run_study(self.tune_config(protocol, model, features, "params", seq_len, fold), protocol, fold)
+        params = dict(study["best_params"])
+        return CellTuning(seq_len, params, params.pop("lr"), study)
+
+    def train_fold(
+        self, protocol: str, model: str, features: str, fold: int | None, tuned: CellTuning, seed: int
+    ) -> tuple[TrainConfig, RunResult, dict[str, Any]]:
+        """Train one seed of a cell (on one test fold of a cross-validation): its config, result and record entry."""
+        rate = self.prepared.view(self.plan.views[features]).rate
+        config = cell_train_config(
+            self.config.budget,
+            TrainConfig(
+                dataset=self.config.dataset,
+                model=model,
+                features=features,
+                split=self.config.split(protocol, fold or 0),
+                seq_len=tuned.seq_len,
+                params=tuned.params,
+                lr=tuned.lr,
+                seed=seed,
+                threads=self.config.threads,
+            ),
+            rate,
+        )
+        started = time.perf_counter()
+        result = train(config, self.workdir, resume=True, progress=False)
+        metrics = result.metrics
+        seconds = metrics["training"]["seconds_total"]  # sum of epoch times: survives a resume
+        if result.status != "complete":  # plus this session's windowing and final evaluation
+            seconds += time.perf_counter() - started - metrics["training"]["seconds_this_session"]
+        run = {
+            "seed": seed,
+            "run": result.path.relative_to(resolve_workdir(self.workdir)).as_posix(),
+            "val_accuracy": metrics["val"]["accuracy"],
+            "test_accuracy": metrics["test"]["accuracy"],
+            "test_macro_f1": metrics["test"]["macro"]["f1"],
+            "test_interval": metrics["test"].get("intervals", {}).get("accuracy"),
+            "test_windows": metrics["test"]["windows"],
+            "test_confusion": metrics["test"]["confusion"],
+            "seq_len": read_json(result.path / "bundle.json")["seq_len"],
+            "epochs": metrics["training"]["epochs"],
+            "seconds": seconds,
+        }
+        return config, result, run
+
+    def run_cell(self, protocol: str, model: str, features: str) -> dict[str, Any]:
+        """Tune and train a cell; under a cross-validation protocol each test fold is tuned on its own non-test
+        part and trained, and each seed's entry pools the folds' test predictions (every window tested once)."""
+        view = self.plan.views[features]
+        folds = self.config.folds_of(protocol)
+        tuned = [self.tune_cell(protocol, model, features, fold) for fold in folds]
         runs = []
         for seed in range(self.config.seeds):
-            train_config = cell_train_config(
-                budget,
-                TrainConfig(
-                    dataset=self.config.dataset,
-                    model=model,
-                    features=features,
-                    split=self.config.split(protocol),
-                    seq_len=seq_len,
-                    params=params,
-                    lr=lr,
-                    seed=seed,
-                    threads=self.config.threads,
-                ),
-                rate,
-            )
-            started = time.perf_counter()
-            result = train(train_config, self.workdir, resume=True, progress=False)
-            metrics = result.metrics
-            seconds = metrics["training"]["seconds_total"]  # sum of epoch times: survives a resume
-            if result.status != "complete":  # plus this session's windowing and final evaluation
-                seconds += time.perf_counter() - started - metrics["training"]["seconds_this_session"]
+            trained = [
+                self.train_fold(protocol, model, features, f, t, seed) for f, t in zip(folds, tuned, strict=True)
+            ]
+            entries = [entry for _, _, entry in trained]
+            if folds == [None]:
+                runs.append(entries[0])
+                continue
+            pooled = pool_folds([c for c, _, _ in trained], [r for _, r, _ in trained], self.workdir)
             runs.append(
                 {
                     "seed": seed,
-                    "run": result.path.relative_to(resolve_workdir(self.workdir)).as_posix(),
-                    "val_accuracy": metrics["val"]["accuracy"],
-                    "test_accuracy": metrics["test"]["accuracy"],
-                    "test_macro_f1": metrics["test"]["macro"]["f1"],
-                    "test_interval": metrics["test"].get("intervals", {}).get("accuracy"),
-                    "test_windows": metrics["test"]["windows"],
-                    "test_confusion": metrics["test"]["confusion"],
-                    "seq_len": read_json(result.path / "bundle.json")["seq_len"],
-                    "epochs": metrics["training"]["epochs"],
-                    "seconds": seconds,
+                    "run": entries[0]["run"],
+                    "val_accuracy": pooled["fold_mean"]["val_accuracy"],
+                    "test_accuracy": pooled["pooled"]["accuracy"],
+                    "test_macro_f1": pooled["pooled"]["macro"]["f1"],
+                    "test_interval": pooled["pooled"]["intervals"]["accuracy"],
+                    "test_windows": sum(e["test_windows"] for e in entries),
+                    "test_confusion": pooled["pooled"]["confusion"],
+                    "chunk_vote_accuracy": pooled["pooled"]["voting"]["chunk"]["mean_probability"],
+                    "fold_accuracy_mean": pooled["fold_mean"]["test_accuracy"],
+                    "fold_accuracy_std": pooled["fold_std"]["test_accuracy"],
+                    "seq_len": int(statistics.median(e["seq_len"] for e in entries)),
+                    "epochs": [e["epochs"] for e in entries],
+                    "seconds": sum(e["seconds"] for e in entries),
+                    "folds": [{"fold": f, **e} for f, e in zip(folds, entries, strict=True)],
                 }
             )
-        seconds = sum(r["seconds"] for r in runs) + (tuning["seconds"] if tuning else 0.0)
-        return {
+        studies = [t.study for t in tuned if t.study is not None]
+        seconds = sum(r["seconds"] for r in runs) + sum(study["seconds"] for study in studies)
+        rate = self.prepared.view(view).rate
+        record = {
             "protocol": protocol,
             "model": model,
             "features": features,
             "view": view,
             "seq_len": runs[0]["seq_len"],
             "seq_seconds": runs[0]["seq_len"] / rate,
-            "params": params,
-            "lr": lr,
-            "tuning": tuning,
+            "params": tuned[0].params,
+            "lr": tuned[0].lr,
+            "tuning": tuned[0].study,
             "runs": runs,
             "seconds": seconds,
         }
+        if folds != [None]:  # each fold has its own tuning: the record's length is the median over the folds
+            record.update(
+                params=None,
+                lr=statistics.median(t.lr for t in tuned),
+                tuning={"seconds": sum(study["seconds"] for study in studies), "folds": studies} if studies else None,
+                folds=[
+                    {"fold": f, "seq_len": t.seq_len, "params": t.params, "lr": t.lr}
+                    for f, t in zip(folds, tuned, strict=True)
+                ],
+            )
+        return record
+
+
+class CellTuning(NamedTuple):
+    """What a cell trains with: its window length, hyper-parameters and lr, and the study that chose them."""
+
+    seq_len: int | None
+    params: dict[str, Any]
+    lr: float
+    study: dict[str, Any] | None
+
+
+def fold_text(fold: int | None) -> str:
+    return "" if fold is None else f" fold {fold}"
 
 
 def run_chain(config: ReproduceConfig, workdir: str | Path | None) -> None:

@@ -121,10 +121,18 @@ class SplitConfig:
     def tag(self) -> str:
         """'' for the default split of the protocol, else a short name of how it differs (e.g. `chunk2s`,
         `seed7`, plus a hash when other fields differ): what keeps studies and records of splits apart."""
+        return self.name_tag(pooled=False)
+
+    @property
+    def pooled_tag(self) -> str:
+        """The tag of a whole cross-validation (`cv5…`), its test fold left out: what names pooled results."""
+        return self.name_tag(pooled=True)
+
+    def name_tag(self, pooled: bool) -> str:
         default = SplitConfig(protocol=self.protocol)
         parts = []
         if self.cross_validated:
-            parts.append(f"test{self.fold}of{self.folds}")
+            parts.append(f"cv{self.folds}" if pooled else f"test{self.fold}of{self.folds}")
         if self.chunk_seconds != default.chunk_seconds:
             parts.append(f"chunk{self.chunk_seconds:g}s")
         if self.seed != default.seed:
@@ -135,7 +143,7 @@ class SplitConfig:
             self, chunk_seconds=default.chunk_seconds, seed=default.seed, val_folds=0, val_fold=0, fold=default.fold
         )
         if plain != default:
-            parts.append(sha256_json(self.to_dict())[:8])
+            parts.append(sha256_json(replace(self, fold=0).to_dict() if pooled else self.to_dict())[:8])
         return "-".join(parts)
 
 

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
-from surfclass.baselines import baseline_params, is_baseline
 from surfclass.errors import ConfigError
 from surfclass.io import sha256_json
-from surfclass.models import default_params
+from surfclass.models import baseline_params, canonical_name, default_params, is_baseline, model_kind
+from surfclass.names import check_name
 from surfclass.splits import SplitConfig
 
 #: validation metrics a run may select its weights on
@@ -31,6 +32,10 @@ def check_monitor(monitor: str) -> None:
 
 #: AdamW weight decay by model when not given (the paper's code defaults)
 DEFAULT_WEIGHT_DECAY = {"rnn": 1e-4, "cnn": 1e-4, "transformer": 1e-2, "mamba": 1e-2}
+
+
+#: the keys of tuned parameters that are training settings, not model parameters
+TUNED_TRAINING_KEYS = ("lr", "weight_decay", "batch_size", "seq_len")
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,10 @@ class TrainConfig:
     device: str = "auto"
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "model", canonical_name(self.model))  # `gru` trains (and names) the `rnn` run
+        model_kind(self.model)  # an unknown model is named with the valid ones
+        for kind, value in (("dataset", self.dataset), ("feature set", self.features), ("model", self.model)):
+            check_name(kind, value)  # each becomes part of the run directory's path
         for name in ("batch_size", "train_stride", "epochs", "early_stopping", "plateau_patience", "improving_window"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -122,6 +131,24 @@ class TrainConfig:
     @classmethod
     def from_dict(cls, raw: dict[str, Any]) -> TrainConfig:
         return cls(**{**raw, "split": SplitConfig(**raw["split"])})
+
+    @classmethod
+    def from_options(cls, tuned: Mapping[str, Any] | None = None, **options: Any) -> TrainConfig:
+        """A config from a user's options, where None means "not given", and optionally tuned parameters (a
+        `<study>.best.json` or a plain mapping: model parameters plus lr, weight_decay, batch_size, seq_len).
+
+        Given options win over tuned values, and those over the defaults. `epochs` given alone trains at most
+        that many epochs (no extension); without it, the paper's 150 (+150).
+        """
+        given = {key: value for key, value in options.items() if value is not None}
+        params = dict(tuned or {})
+        for key in TUNED_TRAINING_KEYS:
+            value = params.pop(key, None)
+            if value is not None and key not in given:
+                given[key] = value
+        if "epochs" in given and "extend_epochs" not in given:
+            given["extend_epochs"] = 0
+        return cls(**given, params={**params, **given.pop("params", {})})
 
     def run_name(self) -> str:
         """Directory name: readable fields plus a hash of everything that changes the result.

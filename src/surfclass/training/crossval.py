@@ -21,12 +21,12 @@ from surfclass.errors import ConfigError
 from surfclass.evaluation.chunks import PREDICTIONS_FILE, assign_chunks, chunk_report, read_predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.plots import plot_confusion
-from surfclass.inference.bundle import BUNDLE_FILE
+from surfclass.inference.meta import BUNDLE_FILE
 from surfclass.io import read_json, write_json_atomic
 from surfclass.paths import resolve_workdir
 from surfclass.splits import get_split
 from surfclass.training.config import TrainConfig
-from surfclass.training.trainer import train
+from surfclass.training.trainer import RunResult, train
 
 CROSSVAL_FILE = "crossval.json"
 
@@ -55,50 +55,64 @@ def cross_validate(
     predictions; finished folds are reused, an unfinished one continues with `resume`."""
     if not config.split.cross_validated:
         raise ConfigError(f"cross-validation needs the kfold or runs-kfold protocol, not {config.split.protocol!r}")
+    folds = [replace(config, split=split_config) for split_config in config.split.test_fold_configs()]
+    runs = [train(fold, workdir, resume=resume, force=force, progress=progress) for fold in folds]
+    result = {
+        **pool_folds(folds, runs, workdir),
+        "train_config": replace(config, split=replace(config.split, fold=0)).to_dict(),
+    }
+    out = crossval_directory(config, workdir)
     prepared = PreparedDataset.open(config.dataset, workdir)
-    view = prepared.feature_view(config.features)[0]
-    runs, parts, per_fold = [], [], []
-    for split_config in config.split.test_fold_configs():
-        run = train(replace(config, split=split_config), workdir, resume=resume, force=force, progress=progress)
+    title = f"{config.dataset} {config.features} {config.model} ({config.split.protocol}, {config.split.folds} folds)"
+    plot_confusion(result["pooled"]["confusion"], prepared.classes, out / "confusion.png", title)
+    write_json_atomic(out / CROSSVAL_FILE, result)
+    return CrossValResult(out, [run.path for run in runs], result)
+
+
+def pool_folds(folds: list[TrainConfig], runs: list[RunResult], workdir: str | Path | None = None) -> dict[str, Any]:
+    """Pool the test predictions of one finished run per test fold (`folds[i]` trained `runs[i]`; the folds
+    may differ in window length and hyper-parameters, e.g. when each was tuned on its own training part)."""
+    first = folds[0]
+    if sorted(f.split.fold for f in folds) != list(range(first.split.folds)):
+        raise ConfigError(f"pooling needs one run per test fold 0 … {first.split.folds - 1}")
+    prepared = PreparedDataset.open(first.dataset, workdir)
+    view = prepared.feature_view(first.features)[0]
+    parts, per_fold = [], []
+    for fold, run in zip(folds, runs, strict=True):
         seq_len = int(read_json(run.path / BUNDLE_FILE)["seq_len"])
         if not (run.path / PREDICTIONS_FILE).is_file():
             raise ConfigError(
                 f"{run.path} has no {PREDICTIONS_FILE} (trained by an older surfclass); train the folds again"
                 " with --force"
             )
-        split = get_split(prepared, view.name, split_config)
-        parts.append(assign_chunks(read_predictions(run.path), split.chunks, seq_len).assign(fold=split_config.fold))
+        split = get_split(prepared, view.name, fold.split)
+        parts.append(assign_chunks(read_predictions(run.path), split.chunks, seq_len).assign(fold=fold.split.fold))
         test = run.metrics["test"]
         per_fold.append(
             {
-                "fold": split_config.fold,
+                "fold": fold.split.fold,
                 "run": run.path.name,
+                "seq_len": seq_len,
                 "test_accuracy": test["accuracy"],
                 "test_macro_f1": test["macro"]["f1"],
                 "test_windows": test["windows"],
                 "val_accuracy": run.metrics["val"]["accuracy"],
             }
         )
-        runs.append(run.path)
     pooled = pd.concat(parts, ignore_index=True)
     classes = prepared.classes
     metrics = classification_metrics(pooled["label"].to_numpy(), pooled["predicted"].to_numpy(), classes)
-    result = {
-        "dataset": config.dataset,
-        "model": config.model,
-        "features": config.features,
-        "protocol": config.split.protocol,
-        "folds": config.split.folds,
-        "split": replace(config.split, fold=0).to_dict(),
-        "seed": config.seed,
+    keys = ("test_accuracy", "test_macro_f1", "val_accuracy")
+    return {
+        "dataset": first.dataset,
+        "model": first.model,
+        "features": first.features,
+        "protocol": first.split.protocol,
+        "folds": first.split.folds,
+        "split": replace(first.split, fold=0).to_dict(),
+        "seed": first.seed,
         "pooled": {**metrics, **chunk_report(pooled, len(classes), view.rate)},
         "per_fold": per_fold,
-        "fold_mean": {key: statistics.fmean(f[key] for f in per_fold) for key in ("test_accuracy", "test_macro_f1")},
-        "fold_std": {key: statistics.stdev(f[key] for f in per_fold) for key in ("test_accuracy", "test_macro_f1")},
-        "train_config": replace(config, split=replace(config.split, fold=0)).to_dict(),
+        "fold_mean": {key: statistics.fmean(f[key] for f in per_fold) for key in keys},
+        "fold_std": {key: statistics.stdev(f[key] for f in per_fold) for key in keys},
     }
-    out = crossval_directory(config, workdir)
-    title = f"{config.dataset} {config.features} {config.model} ({config.split.protocol}, {config.split.folds} folds)"
-    plot_confusion(metrics["confusion"], classes, out / "confusion.png", title)
-    write_json_atomic(out / CROSSVAL_FILE, result)
-    return CrossValResult(out, runs, result)

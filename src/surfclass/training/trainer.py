@@ -19,20 +19,19 @@ import torch
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from torch import nn
 
-from surfclass import __version__
-from surfclass.baselines import is_baseline
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.evaluation.chunks import assign_chunks, chunk_report, predictions_frame, write_predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.plots import plot_confusion, plot_curves
-from surfclass.inference.bundle import BUNDLE_FILE, save_bundle
+from surfclass.inference.bundle import save_bundle
+from surfclass.inference.meta import BUNDLE_FILE, bundle_meta
 from surfclass.io import read_json, write_json_atomic, write_text_atomic
-from surfclass.models import create_model
+from surfclass.locks import LOCK_FILE, exclusive
+from surfclass.models import baseline_function, create_model, is_baseline
 from surfclass.models.ensemble import Ensemble
 from surfclass.paths import resolve_workdir
 from surfclass.progress import STDERR
-from surfclass.splits.scaling import scaler_to_dict
 from surfclass.training.checkpoint import (
     clear_checkpoint,
     load_checkpoint,
@@ -71,10 +70,37 @@ def train(
     one continues from its last completed epoch with `resume`. A classical baseline (`surfclass.baselines`)
     is fitted in one go on the same windows and written as the same kind of run directory. With
     `config.ensemble` K > 1, K members are trained one after the other (`train_ensemble`).
+
+    One process at a time trains a run: it holds the run directory's lock (`surfclass.locks`), and another
+    process asking for the same run is refused at once.
     """
     run_dir = run_directory(config, workdir)
-    if (run_dir / BUNDLE_FILE).is_file() and not force:
-        return RunResult(run_dir, "complete", read_json(run_dir / BUNDLE_FILE)["metrics"])
+    if not force and (done := finished_run(run_dir)):
+        return done
+    busy = f"run {run_dir} is being trained"
+    with exclusive(run_dir / LOCK_FILE, busy, "wait for it or use another work directory"):
+        return train_locked(config, run_dir, workdir, resume, force, progress, on_epoch)
+
+
+def finished_run(run_dir: Path) -> RunResult | None:
+    """The run in `run_dir` when it is complete (its bundle is written last), else None."""
+    if not (run_dir / BUNDLE_FILE).is_file():
+        return None
+    return RunResult(run_dir, "complete", read_json(run_dir / BUNDLE_FILE)["metrics"])
+
+
+def train_locked(
+    config: TrainConfig,
+    run_dir: Path,
+    workdir: str | Path | None,
+    resume: bool,
+    force: bool,
+    progress: bool,
+    on_epoch: Callable[[dict[str, Any]], None] | None,
+) -> RunResult:
+    """`train` once this process holds the run's lock (another process may have finished the run just before)."""
+    if not force and (done := finished_run(run_dir)):
+        return done
     fit_dirs = [run_dir] if config.ensemble == 1 else [member_dir(run_dir, k) for k in range(config.ensemble)]
     checkpoints = [load_checkpoint(d) if d.is_dir() and not force else None for d in fit_dirs]
     if any(checkpoints) and not resume:
@@ -89,9 +115,7 @@ def train(
     run_dir.mkdir(parents=True, exist_ok=True)
     write_json_atomic(run_dir / CONFIG_FILE, config.to_dict())
     if is_baseline(config.model):
-        from surfclass.baselines.fit import fit_baseline
-
-        return RunResult(run_dir, "trained", fit_baseline(config, run_dir, workdir, progress))
+        return RunResult(run_dir, "trained", baseline_function("fit")(config, run_dir, workdir, progress))
 
     if config.threads:
         torch.set_num_threads(config.threads)
@@ -278,7 +302,7 @@ def finish_run(
     metrics["test"].update(chunk_report(chunked, len(prepared.classes), data.view.rate))
     plot_confusion(metrics["test"]["confusion"], prepared.classes, run_dir / "confusion.png", title)
     write_json_atomic(run_dir / "metrics.json", metrics)
-    save_bundle(run_dir, model.cpu(), bundle_meta(config, prepared, data, config.resolved_params(), metrics))
+    save_bundle(run_dir, model.cpu(), bundle_meta(config.to_dict(), prepared, data, config.resolved_params(), metrics))
     clear_checkpoint(run_dir)
     return RunResult(run_dir, status, metrics)
 
@@ -313,36 +337,6 @@ def evaluate_windows(
 ) -> dict[str, Any]:
     """Validation and (once) test metrics of the kept model."""
     return {role: window_metrics(model, data.windows[role], classes, batch_size, device) for role in ("val", "test")}
-
-
-def bundle_meta(
-    config: TrainConfig, prepared: PreparedDataset, data: WindowData, params: dict[str, Any], metrics: dict[str, Any]
-) -> dict[str, Any]:
-    model = {"name": config.model, "params": params}
-    if config.ensemble > 1:
-        members = metrics["training"]["members"]
-        model["ensemble"] = {
-            "members": config.ensemble,
-            "member_val": [
-                {k: m[k] for k in ("fold", "seed", "best_epoch", "best_val_loss", "best_val_accuracy")} for m in members
-            ],
-        }
-    return {
-        "model": model,
-        "dataset": config.dataset,
-        "classes": prepared.classes,
-        "features": {"name": config.features, "columns": list(data.features.columns)},
-        "view": {"name": data.view.name, "rate": data.view.rate},
-        "seq_len": data.seq_len,
-        "scaler": scaler_to_dict(data.scaler, data.features.columns),
-        "split": {"protocol": config.split.protocol, "key": data.split.key, "config": data.split.to_dict()["config"]},
-        "data_fingerprint": prepared.fingerprint,
-        "definition": prepared.manifest["definition"],
-        "prepare_options": prepared.manifest["options"],
-        "train_config": config.to_dict(),
-        "metrics": metrics,
-        "surfclass_version": __version__,
-    }
 
 
 def write_history(run_dir: Path, history: list[dict[str, Any]]) -> None:

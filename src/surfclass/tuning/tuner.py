@@ -22,8 +22,9 @@ import json
 import multiprocessing
 import os
 import socket
+import sys
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -36,7 +37,8 @@ import torch
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.io import write_json_atomic
-from surfclass.models import create_model, default_params, sample_params, search_space
+from surfclass.locks import exclusive
+from surfclass.models import canonical_name, create_model, default_params, sample_params, search_space
 from surfclass.paths import resolve_workdir
 from surfclass.splits import SplitConfig
 from surfclass.training.config import TrainConfig, check_grad_clip
@@ -85,6 +87,7 @@ class TuneConfig:
     grace_period: int = 120
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "model", canonical_name(self.model))  # `gru` tunes the `rnn` study
         if self.stage not in STAGES:
             raise ConfigError(f"unknown stage {self.stage!r}; expected one of {', '.join(STAGES)}")
         for name in ("trials", "epochs", "batch_size", "train_stride", "heartbeat_interval"):
@@ -357,12 +360,35 @@ def create_study(config: TuneConfig, storage: str, worker: int = 0, held: int | 
     return study
 
 
+def trial_reporter(config: TuneConfig, worker: int) -> Callable[[optuna.Study, optuna.trial.FrozenTrial], None]:
+    """An Optuna callback printing one line on stderr per finished trial: its state, the study's count and best."""
+
+    def report(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+        finished = [t for t in study.get_trials(deepcopy=False) if t.state.is_finished()]
+        state = trial.state.name.lower()
+        if trial.state == optuna.trial.TrialState.PRUNED:
+            state += f" at epoch {trial.last_step}"
+        elif trial.value is not None:
+            state += f", proxy_val loss {trial.value:.4f}"
+        complete = [t for t in finished if t.state == optuna.trial.TrialState.COMPLETE]
+        best = f"; best {min(t.value for t in complete):.4f}" if complete else ""
+        who = f"worker {worker}: " if worker else ""
+        print(f"{who}trial {trial.number} {state} ({len(finished)}/{config.trials} finished{best})", file=sys.stderr)
+
+    return report
+
+
 def run_worker(
-    config: TuneConfig, storage: str, workdir: str | Path | None, worker: int = 0, held: int | None = None
+    config: TuneConfig,
+    storage: str,
+    workdir: str | Path | None,
+    worker: int = 0,
+    held: int | None = None,
+    progress: bool = False,
 ) -> None:
     """Add trials to the study until it holds `config.trials` finished (complete or pruned) ones, counting
     the running trials of live workers; trials of dead workers fail and are queued again first. `held`:
-    the trials the study held when this search started (see `create_study`)."""
+    the trials the study held when this search started (see `create_study`); `progress`: a line per trial."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = create_study(config, storage, worker, held)
     objective = None  # scales the data: built only once a trial is to run
@@ -373,21 +399,89 @@ def run_worker(
         if len(study.get_trials(deepcopy=False, states=counted)) >= config.trials:
             return
         objective = objective or objective_factory(config, workdir, storage)
-        study.optimize(objective, n_trials=1, catch=(SurplusTrial,))
+        callbacks = [trial_reporter(config, worker)] if progress else None
+        study.optimize(objective, n_trials=1, catch=(SurplusTrial,), callbacks=callbacks)
+
+
+def heartbeat_age(url: str, config: TuneConfig, number: int) -> float | None:
+    """Seconds since trial `number` of the study last sent a heartbeat, on the database's clock (None: it sent none)."""
+    import sqlalchemy
+
+    rdb = open_storage(url, config.heartbeat_interval, config.grace_period)
+    assert isinstance(rdb, optuna.storages.RDBStorage)
+    trial_id = rdb.get_trial_id_from_study_id_trial_number(rdb.get_study_id_from_name(config.study_name), number)
+    beats = sqlalchemy.table(
+        "trial_heartbeats", sqlalchemy.column("trial_id"), sqlalchemy.column("heartbeat", sqlalchemy.DateTime)
+    )
+    try:
+        with rdb.engine.connect() as connection:
+            now = connection.execute(sqlalchemy.select(sqlalchemy.func.now())).scalar_one()
+            beat = connection.execute(
+                sqlalchemy.select(beats.c.heartbeat).where(beats.c.trial_id == trial_id)
+            ).scalar_one_or_none()
+    finally:
+        rdb.engine.dispose()
+    if beat is None:
+        return None
+    return max(0.0, (now.replace(tzinfo=None) - beat.replace(tzinfo=None)).total_seconds())
+
+
+def check_complete(study: optuna.Study, config: TuneConfig, storage: str) -> None:
+    """Refuse to report a study that is not done: a trial still running in another process (or a worker that
+    died less than the grace period ago), or fewer finished trials than asked."""
+    running = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+    if running and watches_workers(storage):  # a journal file cannot tell live trials from dead ones
+        number = running[0].number
+        age = heartbeat_age(storage, config, number)
+        if age is None:  # started outside `optimize` (e.g. `study.ask()` by hand): Optuna never times it out
+            raise ConfigError(
+                f"trial {number} of study {config.study_name} is running without heartbeats, so it never times out; "
+                f"finish it, or mark it failed (optuna: study.tell({number}, state=TrialState.FAIL))"
+            )
+        raise ConfigError(
+            f"trial {number} of study {config.study_name} is still running in another process (last heartbeat "
+            f"{age:.0f}s ago); wait for it, or rerun after the grace period of {config.grace_period}s"
+        )
+    finished = len(study.get_trials(deepcopy=False, states=FINISHED))
+    if finished < config.trials:
+        raise ConfigError(
+            f"study {config.study_name} holds {finished} finished trials of the {config.trials} asked; run tune again"
+        )
 
 
 def tune(
-    config: TuneConfig, workdir: str | Path | None = None, storage: str | None = None, jobs: int = 1
+    config: TuneConfig,
+    workdir: str | Path | None = None,
+    storage: str | None = None,
+    jobs: int = 1,
+    progress: bool = False,
 ) -> TuneResult:
-    """Run (or continue) a study with `jobs` worker processes and write its best parameters as JSON."""
+    """Run (or continue) a study with `jobs` worker processes and write its best parameters as JSON;
+    `progress` prints a line per finished trial on stderr.
+
+    One `tune` process at a time works on a study of a work directory (it holds the study's lock,
+    `surfclass.locks`; its worker processes do not); a study with trials still running elsewhere is refused
+    (`check_complete`) rather than reported short.
+    """
     storage = storage or default_storage(config, workdir)
+    lock = tuning_dir(workdir, config.dataset) / f".{config.study_name}.lock"
+    with exclusive(lock, f"study {config.study_name} is being tuned", "wait for it or use another work directory"):
+        return tune_locked(config, workdir, storage, jobs, progress)
+
+
+def tune_locked(
+    config: TuneConfig, workdir: str | Path | None, storage: str, jobs: int, progress: bool = False
+) -> TuneResult:
+    """`tune` once this process holds the study's lock."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     held = len(create_study(config, storage).get_trials(deepcopy=False))  # create once before the workers race to it
     if jobs <= 1:
-        run_worker(config, storage, workdir, held=held)
+        run_worker(config, storage, workdir, held=held, progress=progress)
     else:
         context = multiprocessing.get_context("spawn")
-        workers = [context.Process(target=run_worker, args=(config, storage, workdir, i, held)) for i in range(jobs)]
+        workers = [
+            context.Process(target=run_worker, args=(config, storage, workdir, i, held, progress)) for i in range(jobs)
+        ]
         for worker in workers:
             worker.start()
         for worker in workers:
@@ -396,6 +490,7 @@ def tune(
         if failed:
             raise ConfigError(f"{len(failed)} tuning worker(s) failed (exit codes {failed}); see their output")
     study = create_study(config, storage)
+    check_complete(study, config, storage)
     states = [t.state for t in study.get_trials(deepcopy=False)]
     if optuna.trial.TrialState.COMPLETE not in states:
         raise ConfigError(f"study {config.study_name} has no completed trial (all {len(states)} pruned or failed)")

@@ -14,11 +14,18 @@ from typing import Any
 
 import pandas as pd
 
-from surfclass.datasets.base import RunSource, check_table, read_csv
-from surfclass.datasets.borealtc import IMU_COLUMNS, PRO_COLUMNS, derive_energy_features, imu_alignment
+from surfclass.datasets.base import RunSource, check_table, check_view_rate, read_csv
 from surfclass.datasets.definition import DatasetDefinition
+from surfclass.datasets.sources.borealtc import (
+    IMU_COLUMNS,
+    PRO_COLUMNS,
+    derive_energy_features,
+    energy_plan,
+    imu_alignment,
+)
 from surfclass.errors import DataError
 from surfclass.features.align import align
+from surfclass.features.plan import InputPlan
 
 RUN_FILE = re.compile(r"^(motors|imu)_(\d+)\.csv$")
 
@@ -69,6 +76,8 @@ class DemoLoader:
         method = imu_alignment(options)
         motors = read_log(run.files["motors"], run.name, PRO_COLUMNS)
         imu = read_log(run.files["imu"], run.name, IMU_COLUMNS)
+        check_view_rate(motors["time"].to_numpy(), definition, "motors", file=run.files["motors"], run=run.name)
+        check_view_rate(imu["time"].to_numpy(), definition, "imu", file=run.files["imu"], run=run.name)
         motor_time = motors["time"].to_numpy()
         # IMU rows covered by the motor stream: up to one motor period after its last sample
         horizon = motor_time[-1] + 1.0 / definition.views["motors"].rate
@@ -81,3 +90,9 @@ class DemoLoader:
             "motors": pd.concat([motors, pd.DataFrame(derive_energy_features(motors, definition))], axis=1),
             "imu": pd.concat([imu, held, pd.DataFrame(derive_energy_features(held, definition))], axis=1),
         }
+
+    def input_plan(
+        self, definition: DatasetDefinition, view: str, features: tuple[str, ...], options: dict[str, Any]
+    ) -> InputPlan:
+        """BorealTC's plan (`energy_plan`): the simulator logs its channels, with the motor view `motors` (20 Hz)."""
+        return energy_plan(definition, view, features, options, motor_view="motors")

@@ -11,11 +11,12 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
-from surfclass.datasets.base import RunSource, check_table, read_csv
+from surfclass.datasets.base import RunSource, check_table, check_view_rate, read_csv
 from surfclass.datasets.definition import DatasetDefinition
 from surfclass.errors import DataError
 from surfclass.features.align import ALIGN_METHODS, align
 from surfclass.features.energy import electrical_power, ke1, motor_voltage, yaw_rate
+from surfclass.features.plan import Derivation, InputPlan, Source, check_known, needed, ordered
 
 PRO_COLUMNS = ["curL", "curR", "velL", "velR"]
 IMU_COLUMNS = ["wx", "wy", "wz", "ax", "ay", "az"]
@@ -49,6 +50,33 @@ def imu_alignment(options: dict[str, Any]) -> str:
     if method not in ALIGN_METHODS:
         raise DataError(f"unknown IMU alignment {method!r}; expected one of {', '.join(ALIGN_METHODS)}")
     return method
+
+
+def energy_plan(
+    definition: DatasetDefinition, view: str, features: tuple[str, ...], options: dict[str, Any], motor_view: str
+) -> InputPlan:
+    """The input plan of BorealTC's channels (also the simulator's), `motor_view` naming the motor view.
+
+    `derive_energy_features` computes Ke1, movedir and powerL/R from curL/R and velL/R. The motor view reads
+    one stream, `motors`; the `imu` view reads `imu` (the clock: one window row per sample) and `motors`, put
+    onto the IMU times as in prepare (`imu_alignment`, zero-order hold by default).
+    """
+    derivation = Derivation(
+        inputs=tuple(PRO_COLUMNS),
+        outputs=tuple(DERIVED_COLUMNS),
+        compute=lambda columns: derive_energy_features(columns, definition),
+    )
+    check_known(features, {*PRO_COLUMNS, *IMU_COLUMNS, *DERIVED_COLUMNS}, definition.name)
+    derivations, raw = needed(features, [derivation])
+    motors = Source("motors", definition.views[motor_view].rate, ordered(PRO_COLUMNS, raw))
+    if view == motor_view:
+        sources: tuple[Source, ...] = (motors,)
+    else:
+        method = options.get("imu_alignment", "hold")
+        imu = Source("imu", definition.views["imu"].rate, ordered(IMU_COLUMNS, raw))
+        # prepare keeps IMU rows up to one motor period after the last motor sample, for every alignment method
+        sources = (imu, Source(motors.name, motors.rate, motors.columns, align=method, tail=1.0 / motors.rate))
+    return InputPlan(definition.loader, sources, tuple(derivations), features)
 
 
 class BorealTCLoader:
@@ -99,6 +127,8 @@ class BorealTCLoader:
         pro = check_table(
             read_csv(pro_file, run.name), file=pro_file, run=run.name, columns=PRO_COLUMNS, time_column="time"
         )
+        # the real files step at exactly 6.5 Hz (pro) and 100 Hz (imu): a factor 2 only lets wrong units through
+        check_view_rate(pro["time"].to_numpy(), definition, "pro", file=pro_file, run=run.name)
         tables = {"pro": pd.concat([pro, pd.DataFrame(derive_energy_features(pro, definition))], axis=1)}
         if "imu" not in run.files:
             return tables
@@ -106,6 +136,7 @@ class BorealTCLoader:
         imu = check_table(
             read_csv(imu_file, run.name), file=imu_file, run=run.name, columns=IMU_COLUMNS, time_column="time"
         )
+        check_view_rate(imu["time"].to_numpy(), definition, "imu", file=imu_file, run=run.name)
         pro_time = pro["time"].to_numpy()
         # Keep IMU rows covered by the motor stream: up to one motor period after its last sample.
         horizon = pro_time[-1] + 1.0 / definition.views["pro"].rate
@@ -116,3 +147,9 @@ class BorealTCLoader:
         motors = pd.DataFrame(held, columns=PRO_COLUMNS)
         tables["imu"] = pd.concat([imu, motors, pd.DataFrame(derive_energy_features(motors, definition))], axis=1)
         return tables
+
+    def input_plan(
+        self, definition: DatasetDefinition, view: str, features: tuple[str, ...], options: dict[str, Any]
+    ) -> InputPlan:
+        """`energy_plan` with the 6.5 Hz motor view `pro` (the `imu` view: 100 Hz)."""
+        return energy_plan(definition, view, features, options, motor_view="pro")

@@ -1,4 +1,4 @@
-"""Re-evaluate a bundle on its own split of the prepared data, through the bundle's predictor."""
+"""Re-evaluate a bundle on its own split of the prepared data, through the bundle's predictor (`surfclass evaluate`)."""
 
 from __future__ import annotations
 
@@ -21,6 +21,14 @@ def evaluate_bundle(
     """Metrics of a bundle on one role of the split it was trained with (raw data → bundle scaler → model)."""
     predictor = load(path)
     meta = predictor.meta
+    split_meta = meta.get("split")
+    if not isinstance(meta.get("data_fingerprint"), str) or not (
+        isinstance(split_meta, dict) and isinstance(split_meta.get("config"), dict) and "protocol" in split_meta
+    ):
+        raise ConfigError(
+            f"{predictor.path}: bundle.json lacks the split (`split.config`, `split.protocol`) or the data fingerprint"
+            " it was trained with, which evaluation needs (it still predicts)"
+        )
     prepared = PreparedDataset.open(meta["dataset"], workdir)
     if prepared.fingerprint != meta["data_fingerprint"]:
         raise ConfigError(
@@ -29,7 +37,11 @@ def evaluate_bundle(
             f"the same inputs and options"
         )
     view = prepared.view(meta["view"]["name"])
-    split = get_split(prepared, view.name, SplitConfig(**meta["split"]["config"]))
+    try:
+        split_config = SplitConfig(**split_meta["config"])
+    except TypeError as exc:
+        raise ConfigError(f"{predictor.path}: bundle.json's split.config is not a split ({exc})") from None
+    split = get_split(prepared, view.name, split_config)
     segments = split.segments(role)
     windows = WindowSet(view.array(predictor.feature_names), view.labels, segments, predictor.seq_len)
     if len(windows) == 0:

@@ -1,4 +1,4 @@
-"""The generic loader for robot specs (`surfclass.datasets.spec`): runs, labels, rates, views and derived features.
+"""The loader of robot specs (`surfclass.datasets.spec.schema`): runs, labels, rates, views and derived features.
 
 A run is one match of the first stream's file pattern; its name is the pattern's `*` values joined by
 `/` (e.g. `carpet/2024-05-01_1` for `*/*/motors.csv`). Times are converted to seconds and shifted so
@@ -22,9 +22,10 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from surfclass.datasets.base import RunSource, check_table, read_csv
+from surfclass.datasets.base import RunSource, check_rate, check_table, read_csv, require_regular_file
 from surfclass.datasets.definition import DatasetDefinition, ViewSpec
-from surfclass.datasets.spec import (
+from surfclass.datasets.spec.schema import (
+    MAX_UNIFORM_ROWS,
     TICKS_PER_SECOND,
     UNIFORM,
     Derived,
@@ -33,9 +34,10 @@ from surfclass.datasets.spec import (
     ViewPlan,
     load_spec,
 )
-from surfclass.errors import DataError
+from surfclass.errors import ConfigError, DataError, shown
 from surfclass.features.align import align, uniform_grid
 from surfclass.features.energy import electrical_power, ke1, mechanical_power, motor_voltage, side_mean, yaw_rate
+from surfclass.features.plan import Derivation, InputPlan, Source, check_known, needed, ordered
 from surfclass.paths import resolve_source
 
 LOADER = "spec"
@@ -131,15 +133,17 @@ def median_step(time: NDArray, stream: Stream, path: Path, run: str) -> float:
 
 
 def match_files(source: Path, stream: Stream) -> dict[tuple[str, ...], Path]:
-    """Files matching a stream's pattern by their `*` values, sorted; hidden files and folders are skipped."""
+    """Files matching a stream's pattern by their `*` values, sorted; hidden files and folders are skipped,
+    anything else that is not a regular file is a DataError."""
     regex = stream.regex
     found = {}
     for path in sorted(source.glob(stream.file)):
         relative = path.relative_to(source)
-        if any(part.startswith(".") for part in relative.parts) or not path.is_file():
+        if any(part.startswith(".") for part in relative.parts):
             continue
         match = regex.fullmatch(relative.as_posix())
         if match:
+            require_regular_file(path)
             found[match.groups()] = path
     return found
 
@@ -191,16 +195,19 @@ class SpecLoader:
                     raise DataError(f"has no matching {primary.name} file {primary.path_for(key)}", file=path)
         mapping = self._mapping(source) if spec.label.kind == "mapping" else None
         runs = []
+        labels = set()
         for key in matches:
             name = "/".join(key)
             paths = {stream.name: source / stream.path_for(key) for stream in spec.streams.values()}
             label = self._label(source, key, paths, mapping)
+            labels.add(label)
             if label in spec.exclude:
                 continue
             run = RunSource(name=name, label=label, files={})
             for stream in spec.streams.values():
                 path = paths[stream.name]
-                if path.is_file():
+                if path.exists() or path.is_symlink():
+                    require_regular_file(path, name)
                     run.files[stream.name] = path
                 elif stream.optional:
                     run.missing[stream.name] = path
@@ -218,6 +225,13 @@ class SpecLoader:
                     file=source / spec.label.file,
                     column=spec.label.run_column,
                 )
+        unmatched = [label for label in spec.exclude if label not in labels]
+        if unmatched:  # a misspelt or wrongly cased label would otherwise leave its runs in, silently
+            raise DataError(
+                f"exclude lists {', '.join(map(repr, unmatched))}, which no run has; the labels found are"
+                f" {', '.join(sorted(labels))} (labels are case-sensitive)",
+                file=spec.path,
+            )
         if not runs:
             raise DataError("every run is excluded", file=source)
         return runs
@@ -230,21 +244,13 @@ class SpecLoader:
             return mapping[run]
         if label.kind == "column":
             return self._column_label(run, paths[label.stream])
-        folders = Path(primary.path_for(key)).parts[:-1]
-        if not -len(folders) <= label.level < len(folders):
-            raise DataError(
-                f"has no folder at label.level {label.level} ({len(folders)} folders)",
-                file=paths[primary.name],
-                run=run,
-            )
-        return folders[label.level]
+        return Path(primary.path_for(key)).parts[label.level]  # a folder of the pattern (checked by load_spec)
 
     def _column_label(self, run: str, path: Path) -> str:
         """The one value of the label column in a run's file."""
         label = self.spec.label
         sep = self.spec.streams[label.stream].sep
-        if not path.is_file():
-            raise DataError("file is missing (it holds the label column)", file=path, run=run)
+        require_regular_file(path, run, missing="file is missing (it holds the label column)")
         header = read_csv(path, run, sep=sep, nrows=0).columns
         if label.column not in header:
             raise DataError(
@@ -261,7 +267,8 @@ class SpecLoader:
         if len(other):
             row = int(other[0])
             raise DataError(
-                f"label column must hold one value per run; row 0 has {values[0]!r}, row {row} has {values[row]!r}",
+                f"label column must hold one value per run; row 0 has {shown(values[0])}, "
+                f"row {row} has {shown(values[row])}",
                 file=path,
                 run=run,
                 column=label.column,
@@ -273,8 +280,7 @@ class SpecLoader:
         """Run name → label from the labels file."""
         label = self.spec.label
         path = source / label.file
-        if not path.is_file():
-            raise DataError("labels file is missing (label.file)", file=path)
+        require_regular_file(path, missing="labels file is missing (label.file)")
         frame = read_csv(path, None, dtype=str, keep_default_na=False)
         for column in (label.run_column, label.label_column):
             if column not in frame.columns:
@@ -320,15 +326,19 @@ class SpecLoader:
         raw_time = table[stream.time].to_numpy()
         per_second = TICKS_PER_SECOND[stream.time_unit]
         time = (raw_time - raw_time[0]) / per_second
-        step = median_step(time, stream, path, run.name)
-        if abs(1.0 / (step * rate["rate"]) - 1.0) > stream.rate_tolerance:
-            raise DataError(
-                f"median time step {step:.6g} s ({1.0 / step:.4g} Hz) does not match the stream rate "
-                f"{rate['rate']:.4g} Hz {rate['from']} (tolerance {stream.rate_tolerance:.0%})",
-                file=path,
-                run=run.name,
-                column=stream.time,
-            )
+        median_step(time, stream, path, run.name)  # a single row has no rate
+        tolerance = stream.rate_tolerance
+        check_rate(
+            time,
+            rate["rate"],
+            rate["from"],
+            file=path,
+            run=run.name,
+            column=stream.time,
+            low=1.0 - tolerance,
+            high=1.0 + tolerance,
+            tolerance=f"{tolerance:.0%}",
+        )
         values = {name: table[c.source].to_numpy() * c.scale for name, c in stream.columns.items()}
         return StreamData(file=path, stamps=stamps(raw_time, per_second), values=values, rate=rate["rate"])
 
@@ -344,6 +354,12 @@ class SpecLoader:
         columns: dict[str, NDArray] = {}
         if view.clock == UNIFORM:
             assert view.rate is not None
+            rows = (end - start) * view.rate
+            if rows > MAX_UNIFORM_ROWS:
+                raise ConfigError(
+                    f"{self.spec.path}: views.{view.name}.rate: {view.rate:g} Hz would give {rows:.3g} rows to run "
+                    f"{run.name!r} ({end - start:.6g} s); at most {MAX_UNIFORM_ROWS:.3g} rows per run: lower the rate"
+                )
             target = start + uniform_grid(end - start, view.rate) if end >= start else np.empty(0)
         else:
             clock = data[view.clock]
@@ -364,6 +380,12 @@ class SpecLoader:
         for index in view.derived:
             table.update(derive(self.spec.derived[index], table, definition))
         return pd.DataFrame(table)
+
+    def input_plan(
+        self, definition: DatasetDefinition, view: str, features: tuple[str, ...], options: dict[str, Any]
+    ) -> InputPlan:
+        """`spec_plan`: the plan follows from the spec as the definition records it."""
+        return spec_plan(definition, view, features, options)
 
 
 def _voltages(inputs: dict[str, NDArray], c: dict[str, float]) -> NDArray:
@@ -399,3 +421,63 @@ def derive(entry: Derived, table: dict[str, NDArray], definition: DatasetDefinit
     inputs = {role: np.column_stack([table[c] for c in columns]) for role, columns in entry.inputs.items()}
     constants = {parameter: float(definition.constant(name)) for parameter, name in entry.constants.items()}
     return dict(zip(entry.names, DERIVE[entry.kind](inputs, constants), strict=True))
+
+
+def spec_derivation(entry: Derived, definition: DatasetDefinition) -> Derivation:
+    """One derived entry as a row-wise derivation (`derive`)."""
+    inputs = tuple(dict.fromkeys(c for columns in entry.inputs.values() for c in columns))
+    return Derivation(inputs, entry.names, lambda columns: derive(entry, columns, definition))
+
+
+def spec_plan(
+    definition: DatasetDefinition, view: str, features: tuple[str, ...], options: dict[str, Any]
+) -> InputPlan:
+    """The input plan of a spec dataset's view, from the spec its definition records (`loader_options`).
+
+    The derivations are the spec's derived entries that prepare computes in the view. A view on a stream
+    clock reads its streams separately (the clock stream, the others aligned onto it as the spec says, under
+    the logs' own column names and time unit); a view on a uniform grid reads one frame already on that grid.
+    """
+    record = definition.loader_options
+    plan = record["views"][view]
+    streams = list(plan["align"]) if plan["clock"] == UNIFORM else [plan["clock"], *plan["align"]]
+    stream_columns = {name: list(record["streams"][name]["columns"]) for name in streams}
+    available = {c for columns in stream_columns.values() for c in columns}
+    entries = []
+    for raw_entry in record["derived"]:  # the entries prepare computes in this view: inputs available, in order
+        entry = Derived(
+            kind=raw_entry["kind"],
+            names=tuple(raw_entry["names"]),
+            inputs={role: tuple(columns) for role, columns in raw_entry["inputs"].items()},
+            constants=dict(raw_entry["constants"]),
+        )
+        if all(c in available for columns in entry.inputs.values() for c in columns):
+            entries.append(spec_derivation(entry, definition))
+            available.update(entry.names)
+    check_known(features, available, definition.name)
+    derivations, raw = needed(features, entries)
+
+    def renames(names: list[str]) -> tuple[tuple[str, str, float], ...]:
+        logged = {c: spec for name in names for c, spec in record["streams"][name]["columns"].items()}
+        return tuple((c, logged[c]["source"], float(logged[c]["scale"])) for c in raw if c in logged)
+
+    if plan["clock"] == UNIFORM:
+        every = [c for name in streams for c in stream_columns[name]]
+        uniform = Source(view, definition.views[view].rate, ordered(every, raw), renames=renames(streams))
+        sources: tuple[Source, ...] = (uniform,)
+    else:
+        rates = record["rates"]
+        sources = tuple(
+            Source(
+                name,
+                float(rates[name]["rate"]),
+                ordered(stream_columns[name], raw),
+                align=None if name == plan["clock"] else plan["align"][name],
+                tail=1.0 / float(rates[name]["rate"]) if plan["align"].get(name) == "hold" else 0.0,
+                time_column=record["streams"][name]["time"],
+                ticks_per_second=float(TICKS_PER_SECOND[record["streams"][name]["time_unit"]]),
+                renames=renames([name]),
+            )
+            for name in streams
+        )
+    return InputPlan(definition.loader, sources, tuple(derivations), features)

@@ -9,19 +9,21 @@ Top-level keys (see `examples/my_robot.yaml` for an annotated example):
 - `streams` (required): one CSV file per run and stream. `file` is a glob relative to the source
   folder with `*` where runs differ; the first stream's files define the runs (a run's name is its
   `*` values joined by `/`), every other stream has as many `*` and is found by the same values.
-  `time` (column), `time_unit` (s | ms | us | ns), `rate` (Hz; declared or inferred from the median
-  step, checked in every run within `rate_tolerance`), `columns` (canonical name: source column, or
+  `time` (column), `time_unit` (s | ms | us | ns), `rate` (Hz, at most `MAX_RATE`; declared or inferred
+  from the median step, checked in every run within `rate_tolerance`), `columns` (canonical name: source column, or
   {column, scale}; a list keeps the names), `sep`, `optional` (a missing file leaves the run out of
   the views that need the stream instead of failing);
-- `label` (required): `{from: folder, level}`, `{from: column, stream, column}` (constant within a
-  run) or `{from: mapping, file, run_column, label_column}` (a CSV in the source folder);
-- `views` (required): `{clock: <stream> | uniform, rate (uniform only), align: {<stream>: hold |
-  linear | spline}, description}`;
+- `label` (required): `{from: folder, level}` (the folder at index `level`, from 0, of the first
+  stream's `file`; it must have a `*`), `{from: column, stream, column}` (constant within a run)
+  or `{from: mapping, file, run_column, label_column}` (a CSV in the source folder);
+- `views` (required): `{clock: <stream> | uniform, rate (uniform only; at most `MAX_RATE` and
+  `MAX_UNIFORM_ROWS` rows per run), align: {<stream>: hold | linear | spline}, description}`;
 - `constants`: `{<name>: {value, unit, source}}`, as in the built-in definitions;
 - `derived`: a list of `{name, kind, <inputs>, constants}`; kinds in `KINDS`, computed in every view
   that has their inputs, in list order (a later one may use an earlier one's output);
 - `feature_sets` (required): `{<name>: {view, columns}}`.
 
+Names of the dataset, streams, views and feature sets become file names: see `surfclass.names`.
 Unknown keys are errors. Every error names the spec file and the key path, e.g.
 `my_robot.yaml: streams.motors.time_unit: expected one of s, ms, us, ns; got 'sec'`.
 """
@@ -40,6 +42,8 @@ import yaml
 from surfclass.datasets.definition import Constant, FeatureSet, builtin_definitions
 from surfclass.errors import ConfigError
 from surfclass.features.align import ALIGN_METHODS
+from surfclass.io import read_utf8
+from surfclass.names import check_name
 
 TICKS_PER_SECOND = {"s": 1, "ms": 1_000, "us": 1_000_000, "ns": 1_000_000_000}
 UNIFORM = "uniform"
@@ -47,6 +51,10 @@ LABEL_SOURCES = ("folder", "column", "mapping")
 RESERVED_COLUMNS = ("run", "label", "time")
 SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 DEFAULT_RATE_TOLERANCE = 0.05
+#: the highest stream or view rate (Hz) a spec may declare
+MAX_RATE = 100_000.0
+#: the most rows one run may have in a uniform view (bounds the memory a high `rate` takes)
+MAX_UNIFORM_ROWS = 20_000_000
 
 #: Constants of the DC motor model U = I·R·sign(ω) + Ke·ω, needed where a kind gets `speeds`.
 MOTOR_CONSTANTS = ("armature_resistance", "back_emf_constant")
@@ -270,9 +278,13 @@ class Checker:
             self.expected(path, "a non-empty string", value)
         return value
 
-    def name(self, value: Any, path: str) -> str:
-        """A name that is also safe as a file name (letters, digits, `.`, `_`, `-`)."""
-        if not isinstance(value, str) or not SAFE_NAME.match(value):
+    def name(self, value: Any, path: str, kind: str) -> str:
+        """A `kind` name that is also safe as a file name (`check_name`; letters, digits, `.`, `_`, `-`)."""
+        try:
+            check_name(kind, value)
+        except ConfigError as exc:
+            self.fail(path, str(exc))
+        if not SAFE_NAME.match(value):
             self.expected(path, "a name of letters, digits, '.', '_' or '-' (not starting with '.', '_' or '-')", value)
         return value
 
@@ -284,6 +296,13 @@ class Checker:
         if minimum is not None and value < minimum:
             self.expected(path, f"a number >= {minimum:g}", value)
         return float(value)
+
+    def rate(self, value: Any, path: str) -> float:
+        """A rate in Hz: positive and at most `MAX_RATE`."""
+        rate = self.number(value, path, positive=True)
+        if rate > MAX_RATE:
+            self.expected(path, f"a rate of at most {MAX_RATE:g} Hz", value)
+        return rate
 
     def integer(self, value: Any, path: str) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
@@ -313,9 +332,10 @@ class Checker:
 
 
 def read_yaml(path: Path) -> Any:
-    """The YAML data of a spec file; a missing file, bad YAML or a repeated key is a ConfigError."""
+    """The YAML data of a spec file; a missing file, bad YAML or a repeated key is a ConfigError, a file that
+    is not UTF-8 a DataError."""
     try:
-        text = path.read_text()
+        text = read_utf8(path)
     except OSError as exc:
         raise ConfigError(f"cannot read spec file {path} ({exc.strerror or exc})") from None
     try:
@@ -334,7 +354,7 @@ def load_spec(path: str | Path) -> RobotSpec:
         required=("name", "label", "streams", "views", "feature_sets"),
         optional=("title", "licence", "home", "source", "classes", "exclude", "constants", "derived"),
     )
-    name = check.name(raw["name"], "name")
+    name = check.name(raw["name"], "name", "dataset")
     if name in builtin_definitions():
         check.fail("name", f"{name!r} is a registered dataset; choose another name")
     classes = None
@@ -389,7 +409,7 @@ def _streams(check: Checker, raw: Any) -> dict[str, Stream]:
     streams: dict[str, Stream] = {}
     for name, spec in check.mapping(raw, "streams").items():
         path = f"streams.{name}"
-        check.name(name, path)
+        check.name(name, path, "stream")
         spec = check.mapping(
             spec,
             path,
@@ -413,7 +433,7 @@ def _streams(check: Checker, raw: Any) -> dict[str, Stream]:
             file=pattern,
             time=check.string(spec.get("time", "time"), f"{path}.time"),
             time_unit=check.choice(spec.get("time_unit", "s"), f"{path}.time_unit", list(TICKS_PER_SECOND)),
-            rate=check.number(spec["rate"], f"{path}.rate", positive=True) if "rate" in spec else None,
+            rate=check.rate(spec["rate"], f"{path}.rate") if "rate" in spec else None,
             rate_tolerance=check.number(
                 spec.get("rate_tolerance", DEFAULT_RATE_TOLERANCE), f"{path}.rate_tolerance", positive=True
             ),
@@ -453,7 +473,7 @@ def _label(check: Checker, raw: Any, streams: dict[str, Stream]) -> Label:
     kind = check.choice(raw["from"], "label.from", LABEL_SOURCES)
     if kind == "folder":
         spec = check.mapping(raw, "label", required=("from",), optional=("level",))
-        return Label(kind, level=check.integer(spec.get("level", 0), "label.level"))
+        return Label(kind, level=_folder_level(check, spec.get("level", 0), next(iter(streams.values()))))
     if kind == "column":
         spec = check.mapping(raw, "label", required=("from", "column"), optional=("stream",))
         stream = spec.get("stream", next(iter(streams)))
@@ -467,6 +487,21 @@ def _label(check: Checker, raw: Any, streams: dict[str, Stream]) -> Label:
         run_column=check.string(spec.get("run_column", "run"), "label.run_column"),
         label_column=check.string(spec.get("label_column", "label"), "label.label_column"),
     )
+
+
+def _folder_level(check: Checker, value: Any, primary: Stream) -> int:
+    """`label.level`: the index (from 0) of a folder of the first stream's pattern that has a `*`."""
+    level = check.integer(value, "label.level")
+    folders = primary.file.split("/")[:-1]
+    varying = [index for index, folder in enumerate(folders) if "*" in folder]
+    if level not in varying:
+        where = f"streams.{primary.name}.file {primary.file!r}"
+        if not varying:
+            check.fail("label.level", f"{where} has no folder with a * to take the label from")
+        check.expected(
+            "label.level", f"the index of a folder with a * in {where}: {', '.join(map(str, varying))}", level
+        )
+    return level
 
 
 def _mapping_file(check: Checker, value: Any) -> str:
@@ -578,7 +613,7 @@ def _views(check: Checker, raw: Any, streams: dict[str, Stream], derived: tuple[
     views = {}
     for name, spec in check.mapping(raw, "views").items():
         path = f"views.{name}"
-        check.name(name, path)
+        check.name(name, path, "view")
         spec = check.mapping(spec, path, required=("clock",), optional=("rate", "align", "description"))
         clock = spec["clock"]
         if clock != UNIFORM and clock not in streams:
@@ -594,7 +629,7 @@ def _views(check: Checker, raw: Any, streams: dict[str, Stream], derived: tuple[
         if clock == UNIFORM:
             if "rate" not in spec:
                 check.fail(path, "a uniform clock needs a rate (Hz)")
-            rate = check.number(spec["rate"], f"{path}.rate", positive=True)
+            rate = check.rate(spec["rate"], f"{path}.rate")
             if not align:
                 check.fail(f"{path}.align", "a uniform clock needs at least one stream aligned onto it")
         elif "rate" in spec:
@@ -632,6 +667,7 @@ def _feature_sets(check: Checker, raw: Any, views: dict[str, ViewPlan]) -> dict[
     feature_sets = {}
     for name, spec in check.mapping(raw, "feature_sets").items():
         path = f"feature_sets.{name}"
+        check.name(name, path, "feature set")
         spec = check.mapping(spec, path, required=("view", "columns"))
         view = spec["view"]
         if view not in views:

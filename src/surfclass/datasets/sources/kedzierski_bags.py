@@ -33,11 +33,19 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from surfclass.datasets.base import RunSource, check_table, read_csv
+from surfclass.datasets.base import RunSource, check_table, read_csv, require_regular_file
 from surfclass.datasets.definition import DatasetDefinition
-from surfclass.datasets.kedzierski import IMU_COLUMNS, KedzierskiExportLoader, derive_wheel_features, surface_lookup
+from surfclass.datasets.sources.kedzierski import (
+    IMU_COLUMNS,
+    KedzierskiExportLoader,
+    check_source_rate,
+    derive_wheel_features,
+    surface_lookup,
+    wheel_plan,
+)
 from surfclass.errors import ConfigError, DataError
 from surfclass.features.align import linear, uniform_grid
+from surfclass.features.plan import InputPlan
 
 IMU = "imu-data"
 TIME_REF = "imu-time_ref"
@@ -170,12 +178,14 @@ def process_bag(
             column="time_ref.secs",
             row=int(position[backwards[0] + 1]),
         )
+    check_source_rate(tau, definition, file=files[TIME_REF], run=run, column="time_ref.secs")
     bag_time = imu["Time"].to_numpy()
     t_min, t_max = bag_time.min(), bag_time.max()
 
     servo = {}
     for topic, field in SERVO_FIELDS.items():
         time, values = servo_table(tables[topic], file=files[topic], run=run, field=field, wheels=wheels)
+        check_source_rate(time, definition, file=files[topic], run=run, column="Time")
         inside = (time >= t_min) & (time <= t_max)
         if not inside.any():
             raise DataError(
@@ -322,8 +332,7 @@ class KedzierskiBagLoader:
                     continue
                 files = {topic: folders[bag] / f"{topic}.csv" for topic in TOPICS}
                 for path in files.values():
-                    if not path.is_file():
-                        raise DataError(f"topic CSV {path.name} is missing", file=path, run=name)
+                    require_regular_file(path, name, missing=f"topic CSV {path.name} is missing")
                 runs.append(RunSource(name=name, label=label, files=files))
         if not runs:
             raise DataError(f"no {kinematics} bags (<surface>/{kinematics}/<bag>/ or <bag>.bag)", file=source)
@@ -368,3 +377,9 @@ class KedzierskiLoader:
     ) -> dict[str, pd.DataFrame]:
         loader = self.export if set(run.files) == {"imu"} else self.bags  # the export's one file per run
         return loader.load_run(definition, run, options)
+
+    def input_plan(
+        self, definition: DatasetDefinition, view: str, features: tuple[str, ...], options: dict[str, Any]
+    ) -> InputPlan:
+        """`wheel_plan`: both layouts give the same 100 Hz grid."""
+        return wheel_plan(definition, view, features)

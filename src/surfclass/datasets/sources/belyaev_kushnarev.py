@@ -27,11 +27,21 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from surfclass.datasets.base import RunSource, check_table, read_csv, require_columns
+from surfclass.datasets.base import (
+    RunSource,
+    check_table,
+    check_view_rate,
+    read_csv,
+    require_columns,
+    require_regular_file,
+)
 from surfclass.datasets.definition import DatasetDefinition
-from surfclass.errors import ConfigError, DataError
+from surfclass.datasets.spec.loader import spec_derivation
+from surfclass.datasets.spec.schema import Derived
+from surfclass.errors import ConfigError, DataError, shown
 from surfclass.features.energy import electrical_power, ke1, motor_voltage
 from surfclass.features.kalman import MotorModel, kalman_filter
+from surfclass.features.plan import InputPlan, Source, check_known, needed, ordered
 
 MOTORS = (1, 2, 3)
 CURRENT = [f"m{i}cur" for i in MOTORS]
@@ -107,7 +117,7 @@ def check_increasing(time: NDArray, start: int, stop: int, *, file: Path, run: s
     if row is not None:
         at = start + row + 1
         raise DataError(
-            f"time does not increase ({float(time[at - 1])!r} then {float(time[at])!r}) within the run",
+            f"time does not increase ({shown(time[at - 1])} then {shown(time[at])}) within the run",
             file=file,
             run=run,
             column="time",
@@ -129,7 +139,7 @@ def surface_labels(frame: pd.DataFrame, path: Path, definition: DatasetDefinitio
         row = first_row(~np.isin(values, definition.classes))
         if row is not None:
             raise DataError(
-                f"unknown surface {values[row]!r}; expected one of {', '.join(definition.classes)}",
+                f"unknown surface {shown(values[row])}; expected one of {', '.join(definition.classes)}",
                 file=path,
                 run=stem,
                 column=column,
@@ -146,7 +156,7 @@ def check_ranges(values: pd.DataFrame, path: Path) -> None:
         row = first_row(values[column].to_numpy() < 0)
         if row is not None:
             raise DataError(
-                f"negative current {float(values[column].iloc[row])!r}; m{{i}}cur must be a magnitude (≥ 0)",
+                f"negative current {shown(values[column].iloc[row])}; m{{i}}cur must be a magnitude (≥ 0)",
                 file=path,
                 run=path.stem,
                 column=column,
@@ -157,7 +167,7 @@ def check_ranges(values: pd.DataFrame, path: Path) -> None:
     row = first_row((np.abs(steps - np.round(steps)) > 1e-9) | (movedir < 0) | (movedir >= 360))
     if row is not None:
         raise DataError(
-            f"movedir {float(movedir[row])!r} is not a multiple of 5 in 0..355",
+            f"movedir {shown(movedir[row])} is not a multiple of 5 in 0..355",
             file=path,
             run=path.stem,
             column="movedir",
@@ -173,7 +183,7 @@ def file_surface(frame: pd.DataFrame, path: Path) -> NDArray:
         row = first_row(given != stem)
         if row is not None:
             raise DataError(
-                f"surf {given[row]!r} differs from the file's surface {stem!r}",
+                f"surf {shown(given[row])} differs from the file's surface {stem!r}",
                 file=path,
                 run=stem,
                 column="surf",
@@ -187,7 +197,7 @@ def experiment_ids(exp_idx: NDArray, path: Path) -> NDArray:
     row = first_row(exp_idx != np.round(exp_idx))
     if row is not None:
         raise DataError(
-            f"exp_idx {float(exp_idx[row])!r} is not an integer", file=path, run=path.stem, column="exp_idx", row=row
+            f"exp_idx {shown(exp_idx[row])} is not an integer", file=path, run=path.stem, column="exp_idx", row=row
         )
     trial = exp_idx.astype(np.int64)
     first_block: dict[int, int] = {}
@@ -294,8 +304,7 @@ class BelyaevKushnarevLoader:
         runs: list[RunSource] = []
         for stem in expected:
             path = source / f"{stem}.csv"
-            if not path.is_file():
-                raise DataError("file is missing", file=path)
+            require_regular_file(path)
             trajectory = stem in trajectory_stems
             view = TRAJECTORY_VIEW if trajectory else MAIN_VIEW
             table = read_source(path, definition, trajectory)
@@ -308,7 +317,9 @@ class BelyaevKushnarevLoader:
                     continue
                 name = f"{stem}/{len(file_runs):03d}-{label}" if trajectory else f"{stem}/{table.trial[start]:03d}"
                 if "time" in table.values:
-                    check_increasing(table.values["time"].to_numpy(), start, stop, file=path, run=name)
+                    time = table.values["time"].to_numpy()
+                    check_increasing(time, start, stop, file=path, run=name)
+                    check_view_rate(time[start:stop], definition, view, file=path, run=name)
                 file_runs.append(
                     FileRun(
                         name=name,
@@ -340,6 +351,33 @@ class BelyaevKushnarevLoader:
             time = np.arange(stop - start) / definition.views[run.view].rate
         values = np.column_stack([time, cached.values[start:stop]])
         return {run.view: pd.DataFrame(values, columns=["time", *cached.channels])}
+
+    def input_plan(
+        self, definition: DatasetDefinition, view: str, features: tuple[str, ...], options: dict[str, Any]
+    ) -> InputPlan:
+        """The no-filter feature sets on one stream: Ke1, m{i}vol and m{i}pow from the spec's generic derived
+        kinds (the energy functions and constants of `derive_energy_features`); the Kalman `_corr` channels
+        are refused, as prepare filters whole files."""
+        filtered = [c for c in features if c.endswith("_corr")]
+        if filtered:
+            raise ConfigError(
+                f"{definition.name}: the feature(s) {', '.join(filtered)} come from the per-motor Kalman filter, "
+                f"which prepare runs over whole source files (state carried across runs); inference on raw "
+                f"channels supports the no-filter feature sets only (set_1, set_2, set_3, set_4_extra)"
+            )
+        motor = {"armature_resistance": "armature_resistance", "back_emf_constant": "back_emf_constant"}
+        inputs = {"currents": tuple(CURRENT), "speeds": tuple(SPEED)}
+        entries = [
+            Derived("motor_voltage", tuple(f"m{i}vol" for i in MOTORS), inputs, motor),
+            Derived("ke1", ("Ke1",), inputs, {**motor, "no_load_current": "no_load_current"}),
+            Derived("electrical_power", tuple(f"m{i}pow" for i in MOTORS), inputs, motor),
+        ]
+        derivations_all = [spec_derivation(e, definition) for e in entries]
+        raw_known = [*CURRENT, *SPEED, "movedir"]
+        check_known(features, {*raw_known, *(c for d in derivations_all for c in d.outputs)}, definition.name)
+        derivations, raw = needed(features, derivations_all)
+        source = Source(view, definition.views[view].rate, ordered(raw_known, raw))
+        return InputPlan(definition.loader, (source,), tuple(derivations), features)
 
     def _file_table(self, definition: DatasetDefinition, path: Path, view: str) -> FileCache:
         """All rows of one file, raw and derived channels; served from the cache while the file is unchanged."""

@@ -17,11 +17,19 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
-from surfclass.datasets.base import RunSource, check_table, read_csv
+from surfclass.datasets.base import RunSource, check_table, check_view_rate, read_csv, require_regular_file
 from surfclass.datasets.definition import DatasetDefinition
 from surfclass.errors import DataError
 from surfclass.features.align import linear, sample_points, uniform_grid
 from surfclass.features.energy import mechanical_power, side_mean
+from surfclass.features.plan import Derivation, InputPlan, Source, check_known, needed, ordered
+from surfclass.io import read_utf8
+
+#: The sources are resampled onto the view's 100 Hz grid, so their own rates are only checked to within this
+#: factor of it: in the export (all 669 runs) the IMU columns change at 250–415 Hz and the servo columns at
+#: 21–31 Hz, in the bags IMU and servo messages come at ~100 and ~21 Hz; timestamps in a wrong unit are off
+#: by a factor 1000 or more.
+SOURCE_RATE_FACTOR = 10.0
 
 IMU_COLUMNS = [
     "linear_acceleration.x",
@@ -60,6 +68,29 @@ def derive_wheel_features(grid: Mapping[str, ArrayLike], definition: DatasetDefi
     return derived
 
 
+def wheel_plan(definition: DatasetDefinition, view: str, features: tuple[str, ...]) -> InputPlan:
+    """The input plan of a view: one stream holding the grid's IMU, wheel_load.k and wheel_angular_velocity.k
+    channels, with `derive_wheel_features` computing estimated_power.k, the side means and robot_omega."""
+    wheels = range(1, definition.loader_options["wheels"] + 1)
+    servo = [f"wheel_load.{k}" for k in wheels] + [f"wheel_angular_velocity.{k}" for k in wheels]
+    outputs = [f"estimated_power.{k}" for k in wheels] + ["mean_power_left", "mean_power_right", "robot_omega"]
+    derivation = Derivation(
+        inputs=tuple(servo),
+        outputs=tuple(outputs),
+        compute=lambda columns: derive_wheel_features(columns, definition),
+    )
+    check_known(features, {*IMU_COLUMNS, *servo, *outputs}, definition.name)
+    derivations, raw = needed(features, [derivation])
+    source = Source(view, definition.views[view].rate, ordered([*IMU_COLUMNS, *servo], raw))
+    return InputPlan(definition.loader, (source,), tuple(derivations), features)
+
+
+def check_source_rate(time: NDArray, definition: DatasetDefinition, *, file: Path, run: str, column: str) -> None:
+    """`check_view_rate` of a source stream against the `imu` grid, within `SOURCE_RATE_FACTOR`."""
+    factor = SOURCE_RATE_FACTOR
+    check_view_rate(time, definition, "imu", file=file, run=run, column=column, low=1 / factor, high=factor)
+
+
 class KedzierskiExportLoader:
     """Loader for one kinematics (4W or 6W) of the processed export."""
 
@@ -68,10 +99,9 @@ class KedzierskiExportLoader:
 
     def discover(self, definition: DatasetDefinition, source: Path) -> list[RunSource]:
         labels_file = source / "labels.json"
-        if not labels_file.is_file():
-            raise DataError("labels file is missing (expected labels.json beside csv/)", file=labels_file)
+        require_regular_file(labels_file, missing="labels file is missing (expected labels.json beside csv/)")
         try:
-            labels = json.loads(labels_file.read_text())
+            labels = json.loads(read_utf8(labels_file))
         except json.JSONDecodeError as exc:
             raise DataError(f"is not valid JSON ({exc})", file=labels_file) from None
         lookup = surface_lookup(definition)
@@ -91,7 +121,7 @@ class KedzierskiExportLoader:
                     run=name,
                 )
             candidates = [source / "csv" / f"{name}.csv.gz", source / "csv" / f"{name}.csv"]
-            found = next((p for p in candidates if p.is_file()), None)
+            found = next((p for p in candidates if p.exists() or p.is_symlink()), None)
             if found is None:
                 raise DataError(
                     f"run file is missing (looked for {candidates[0].name} and {candidates[1].name})",
@@ -123,16 +153,18 @@ class KedzierskiExportLoader:
             repeated_times=True,
         )
         time = table["Time"].to_numpy() - table["Time"].iloc[0]
+        samples = {}
+        for source_columns, names in streams.values():
+            values = table[source_columns].to_numpy()
+            samples[tuple(names)] = sample_points(time, values if source_columns is IMU_COLUMNS else np.abs(values))
+        # one Time column for all streams: the IMU, which changes every sample, tests its unit
+        check_source_rate(samples[tuple(IMU_COLUMNS)][0], definition, file=path, run=run.name, column="Time")
         rate = definition.views["imu"].rate
         grid_time = uniform_grid(time[-1], rate)
         if len(grid_time) < 2:
             raise DataError(f"run is shorter than one sample at {rate:g} Hz", file=path, run=run.name)
         grid = {"time": grid_time}
-        for source_columns, names in streams.values():
-            values = table[source_columns].to_numpy()
-            if source_columns is not IMU_COLUMNS:
-                values = np.abs(values)
-            sample_time, samples = sample_points(time, values)
-            grid.update(zip(names, linear(sample_time, samples, grid_time).T, strict=True))
+        for names, (sample_time, values) in samples.items():
+            grid.update(zip(names, linear(sample_time, values, grid_time).T, strict=True))
         frame = pd.DataFrame(grid)
         return {"imu": pd.concat([frame, pd.DataFrame(derive_wheel_features(frame, definition))], axis=1)}
