@@ -637,7 +637,7 @@ def evaluate_command(
     workdir: WorkdirOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Recompute a bundle's metrics on its split: accuracy, per-class precision/recall/F1, confusion."""
+    """Recompute a bundle's metrics on its split: accuracy, per-class precision/recall/F1, calibration."""
     from surfclass.inference.evaluate import evaluate_bundle
 
     metrics = evaluate_bundle(run, role=role, workdir=workdir)
@@ -663,6 +663,11 @@ def evaluate_command(
             str(metrics["windows"]),
         )
     console.print(table)
+    calibration = metrics["calibration"]
+    console.print(
+        f"calibration (temperature {calibration['temperature']:.3f}): ECE {calibration['ece']:.4f}, "
+        f"NLL {calibration['nll']:.4f}, Brier {calibration['brier']:.4f}"
+    )
 
 
 @app.command("fetch")

@@ -55,6 +55,7 @@ def test_onnxruntime_equals_pytorch_on_real_windows(borealtc, tmp_path, model):
 def test_onnx_predictor_frames_streams_and_stale_export(imu_bundle, fixture_work, real_run, tmp_path):
     out = export_onnx(imu_bundle, tmp_path / "rnn.onnx")
     predictor, exported = surfclass.load(imu_bundle), load_onnx(out)  # the .onnx alone carries the bundle metadata
+    assert predictor.temperature != 1.0  # both runtimes give the calibrated probabilities
     torch_table = predictor.predict_table(**real_run, hop=25)
     onnx_table = exported.predict_table(**real_run, hop=25)
     assert onnx_table["label"].tolist() == torch_table["label"].tolist()

@@ -105,6 +105,16 @@ CASES: dict[str, tuple[Tamper, str, str]] = {
         BUNDLE_FILE,
     ),
     "no model": (drop("model"), "lacks the key\\(s\\) 'model'", BUNDLE_FILE),
+    "temperature zero": (
+        edit_meta(lambda meta: meta["model"].update(temperature=0)),
+        "`model.temperature` must be a positive number",
+        BUNDLE_FILE,
+    ),
+    "temperature text": (
+        edit_meta(lambda meta: meta["model"].update(temperature="hot")),
+        "`model.temperature` must be a positive number",
+        BUNDLE_FILE,
+    ),
     "no scaler": (drop("scaler"), "lacks the key\\(s\\) 'scaler'", BUNDLE_FILE),
     "no classes": (drop("classes"), "lacks the key\\(s\\) 'classes'", BUNDLE_FILE),
     "no seq_len": (drop("seq_len"), "lacks the key\\(s\\) 'seq_len'", BUNDLE_FILE),

@@ -13,6 +13,7 @@ from safetensors.torch import load_file
 import surfclass
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
+from surfclass.evaluation.calibration import fit_temperature
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.inference import WEIGHTS_FILE
 from surfclass.models import create_model
@@ -85,7 +86,7 @@ def test_members_never_see_test_and_validation_is_out_of_fold(run, workdir):
     prepared = PreparedDataset.open("borealtc", workdir)
     plain = window_data(prepared, "set_6", CONFIG.split, 20, strides={"train": 4, "val": 4})
     test_starts = set(plain.windows["test"].starts)
-    val_starts, labels, predicted = [], [], []
+    val_starts, labels, predicted, logits = [], [], [], []
     for fold in range(K):
         _, data = member_windows(prepared, fold)
         train_starts = set(data.windows["train"].starts)
@@ -96,12 +97,18 @@ def test_members_never_see_test_and_validation_is_out_of_fold(run, workdir):
         model = predictor.model.members[fold]
         x, y = data.windows["val"].gather(np.arange(len(data.windows["val"])))
         with torch.no_grad():
-            predicted.append(model(torch.from_numpy(x)).argmax(dim=1).numpy())
+            logits.append(model(torch.from_numpy(x)).numpy())
+        predicted.append(logits[-1].argmax(axis=1))
         labels.append(y)
     assert len(val_starts) == len(set(val_starts))  # every validation window is predicted by one member only
     expected = classification_metrics(np.concatenate(labels), np.concatenate(predicted), prepared.classes)
     assert run.metrics["val"]["accuracy"] == pytest.approx(expected["accuracy"], abs=1e-12)
     assert run.metrics["val"]["confusion"] == expected["confusion"]
+    # the temperature is fitted on the same out-of-fold windows, never on test
+    calibration = run.metrics["calibration"]
+    fitted = fit_temperature(np.concatenate(logits), np.concatenate(labels))
+    assert calibration["temperature"] == pytest.approx(fitted, rel=1e-6)
+    assert calibration["fitted_on"] == "out-of-fold validation windows"
 
 
 def test_bundle_averages_the_members_probabilities(run, workdir):
@@ -118,9 +125,12 @@ def test_bundle_averages_the_members_probabilities(run, workdir):
     x_raw = raw[test.starts[:, None] + np.arange(20)]
     probabilities = predictor.predict_proba(x_raw)
     scaled = (x_raw - predictor.mean) / predictor.scale
-    with torch.no_grad():  # the slow reference: each member's softmax, then their mean
+    with torch.no_grad():  # the slow reference: each member's softmax, their mean, then the temperature
         each = [torch.softmax(m(torch.from_numpy(scaled)), dim=-1).numpy() for m in predictor.model.members]
-    np.testing.assert_allclose(probabilities, np.mean(each, axis=0), atol=1e-6)
+    temperature = meta["model"]["temperature"]
+    assert temperature == run.metrics["calibration"]["temperature"] != 1.0
+    calibrated = torch.softmax(torch.log(torch.from_numpy(np.mean(each, axis=0))) / temperature, dim=-1).numpy()
+    np.testing.assert_allclose(probabilities, calibrated, atol=1e-6)
     accuracy = (probabilities.argmax(axis=1) == test.labels).mean()
     assert run.metrics["test"]["accuracy"] == pytest.approx(accuracy, abs=1e-12)
     assert run.metrics["test"]["windows"] == len(test)

@@ -13,9 +13,12 @@ import numpy as np
 import pytest
 import torch
 from safetensors.torch import load_file
+from typer.testing import CliRunner
 
 import surfclass
+from surfclass.cli import app
 from surfclass.errors import ConfigError
+from surfclass.evaluation.calibration import fit_temperature
 from surfclass.inference import WEIGHTS_FILE
 from surfclass.inference.evaluate import evaluate_bundle
 from surfclass.splits import SplitConfig
@@ -227,9 +230,17 @@ def test_bundle_round_trip_gives_identical_predictions(fixture_workdir, tmp_path
     x_scaled, _ = data.windows["test"].gather(np.arange(200))
     raw = data.view.array(predictor.feature_names)
     x_raw = raw[data.windows["test"].starts[:200, None] + np.arange(20)]
-    model = predictor.model
-    with torch.no_grad():
-        direct = torch.softmax(model(torch.from_numpy(x_scaled)), dim=-1).numpy()
+    temperature = result.metrics["calibration"]["temperature"]
+    assert predictor.temperature == temperature != 1.0
+    val = window_data(prepared, "set_6", config.split, 20, strides={"train": 5, "val": 5}).windows["val"]
+    with torch.no_grad():  # fitted on the validation windows with the kept weights, not on the test ones
+        val_logits = predictor.model(torch.from_numpy(val.gather(np.arange(len(val)))[0])).numpy()
+        test_logits = predictor.model(torch.from_numpy(x_scaled)).numpy()
+    assert temperature == pytest.approx(fit_temperature(val_logits, val.labels), rel=1e-6)
+    assert temperature != pytest.approx(fit_temperature(test_logits, data.windows["test"].labels[:200]), rel=1e-3)
+    assert (result.path / "reliability.png").is_file()
+    with torch.no_grad():  # the bundle's probabilities are the bare model's logits divided by its temperature
+        direct = torch.softmax(predictor.model(torch.from_numpy(x_scaled)) / temperature, dim=-1).numpy()
     np.testing.assert_allclose(predictor.predict_proba(x_raw), direct, atol=1e-5)
     again = surfclass.load(result.path / "bundle.json")
     np.testing.assert_array_equal(again.predict_proba(x_raw), predictor.predict_proba(x_raw))
@@ -237,6 +248,14 @@ def test_bundle_round_trip_gives_identical_predictions(fixture_workdir, tmp_path
     evaluated = evaluate_bundle(result.path, workdir=fixture_workdir)
     assert evaluated["accuracy"] == pytest.approx(result.metrics["test"]["accuracy"], abs=1e-12)
     assert evaluated["confusion"] == result.metrics["test"]["confusion"]
+    after = result.metrics["calibration"]["test"]["after"]
+    for key in ("ece", "nll", "brier"):
+        assert evaluated["calibration"][key] == pytest.approx(after[key], abs=1e-4), key
+    printed = CliRunner().invoke(app, ["evaluate", str(result.path), "--workdir", str(fixture_workdir)])
+    assert (
+        printed.exit_code == 0
+        and f"calibration (temperature {temperature:.3f}): ECE {after['ece']:.4f}" in printed.stdout
+    )
     with pytest.raises(ConfigError, match=r"windows must have shape \(batch, 20, 11\)"):
         predictor.predict_proba(np.zeros((2, 19, 11)))
     meta = json.loads((result.path / "bundle.json").read_text())

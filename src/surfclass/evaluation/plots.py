@@ -1,4 +1,4 @@
-"""PNG plots: confusion matrix and learning curves (matplotlib, headless)."""
+"""PNG plots: confusion matrix, learning curves and reliability diagram (matplotlib, headless)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from scipy.special import softmax
 
+from surfclass.evaluation.calibration import ECE_BINS, calibration_figures, reliability_bins
 from surfclass.io import replacing
 
 
@@ -58,4 +60,26 @@ def plot_curves(history: list[dict[str, Any]], path: Path, title: str) -> None:
     lr_axes.set_yscale("log")
     lr_axes.set_ylabel("learning rate")
     figure.suptitle(title)
+    save_figure(figure, path)
+
+
+def plot_reliability(logits: np.ndarray, labels: np.ndarray, temperature: float, path: Path, title: str) -> None:
+    """Reliability diagram: accuracy against confidence per bin, before and after the temperature."""
+    figure, axes = plt.subplots(figsize=(4.6, 4.2))
+    axes.plot([0, 1], [0, 1], color="tab:gray", linestyle=":", label="perfect")
+    width = 1.0 / ECE_BINS
+    for scale, name, colour, shift in ((1.0, "raw", "tab:red", -0.25), (temperature, "calibrated", "tab:blue", 0.25)):
+        probabilities = softmax(logits / scale, axis=1)
+        table = reliability_bins(probabilities, labels)
+        centres = (table["edges"][:-1] + table["edges"][1:]) / 2 + shift * width
+        filled = table["counts"] > 0
+        ece = calibration_figures(probabilities, labels)["ece"]
+        label = f"{name} (T = {scale:.2f}), ECE {ece:.3f}"
+        axes.bar(centres[filled], table["accuracy"][filled], width=width / 2, color=colour, alpha=0.7, label=label)
+    axes.set_xlim(0, 1)
+    axes.set_ylim(0, 1)
+    axes.set_xlabel("confidence (top-class probability)")
+    axes.set_ylabel("accuracy")
+    axes.set_title(title, fontsize=9)
+    axes.legend(fontsize=7, loc="upper left")
     save_figure(figure, path)

@@ -42,6 +42,7 @@ from surfclass.inference.predictor import BasePredictor
 from surfclass.io import save_tensors_atomic, write_json_atomic
 from surfclass.models import baseline_function, create_model, is_baseline
 from surfclass.models.ensemble import Ensemble
+from surfclass.models.temperature import with_temperature
 
 
 def save_bundle(run_dir: Path, model: torch.nn.Module, meta: dict[str, Any]) -> None:
@@ -60,6 +61,10 @@ class Predictor(BasePredictor):
     def __init__(self, model: torch.nn.Module, meta: dict[str, Any], path: Path | None = None) -> None:
         super().__init__(meta, path)
         self.model = model.eval()
+        #: bundle.json's calibration temperature (1 for bundles written before calibration)
+        self.temperature = float(meta["model"].get("temperature", 1.0))
+        #: the model with its logits divided by the temperature: what every runtime runs
+        self.calibrated_model = with_temperature(self.model, self.temperature)
         # the training scaler's statistics per feature column (as float32, the model's input type)
         self.mean = np.asarray(meta["scaler"]["mean"], dtype=np.float32)
         self.scale = np.asarray(meta["scaler"]["scale"], dtype=np.float32)
@@ -70,7 +75,8 @@ class Predictor(BasePredictor):
 
     @torch.inference_mode()
     def _probabilities(self, windows: np.ndarray) -> np.ndarray:
-        return torch.softmax(self.model(torch.from_numpy(self.scale_windows(windows))), dim=-1).numpy()
+        logits = self.calibrated_model(torch.from_numpy(self.scale_windows(windows)))
+        return torch.softmax(logits, dim=-1).numpy()
 
 
 def weights_shapes(path: Path) -> dict[str, tuple[int, ...]]:

@@ -9,6 +9,7 @@ import numpy as np
 
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
+from surfclass.evaluation.calibration import calibration_figures
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.inference.bundle import load
 from surfclass.splits import SplitConfig, get_split
@@ -18,7 +19,8 @@ from surfclass.windows import WindowSet
 def evaluate_bundle(
     path: str | Path, role: str = "test", workdir: str | Path | None = None, batch_size: int = 4096
 ) -> dict[str, Any]:
-    """Metrics of a bundle on one role of the split it was trained with (raw data → bundle scaler → model)."""
+    """Metrics of a bundle on one role of the split it was trained with (raw data → bundle scaler → model), with
+    the calibration figures (ECE, NLL, Brier score) of its probabilities at the bundle's temperature."""
     predictor = load(path)
     meta = predictor.meta
     split_meta = meta.get("split")
@@ -50,12 +52,16 @@ def evaluate_bundle(
             f"{predictor.path}: the {role} role of its {meta['split']['protocol']}-protocol split holds no window of "
             f"{predictor.seq_len} rows ({len(segments)} segment(s), the longest {longest} rows); nothing to evaluate"
         )
-    predicted = np.concatenate([predictor.predict_proba(x).argmax(axis=1) for x, _ in windows.batches(batch_size)])
+    probabilities = np.concatenate([predictor.predict_proba(x) for x, _ in windows.batches(batch_size)])
     return {
         "bundle": str(predictor.path),
         "role": role,
         "protocol": meta["split"]["protocol"],
         "split_seed": meta["split"]["config"]["seed"],
         "train_seed": meta["train_config"]["seed"],
-        **classification_metrics(windows.labels, predicted, predictor.classes),
+        **classification_metrics(windows.labels, probabilities.argmax(axis=1), predictor.classes),
+        "calibration": {
+            "temperature": float(meta["model"].get("temperature", 1.0)),
+            **calibration_figures(probabilities, windows.labels),
+        },
     }

@@ -70,6 +70,8 @@ def bundle_meta(
     from surfclass.splits.scaling import scaler_to_dict  # scikit-learn: training only
 
     model: dict[str, Any] = {"name": train_config["model"], "params": params}
+    if "calibration" in metrics:
+        model["temperature"] = metrics["calibration"]["temperature"]
     members = train_config.get("ensemble", 1)
     if members > 1:
         keys = ("fold", "seed", "best_epoch", "best_val_loss", "best_val_accuracy")
@@ -172,6 +174,9 @@ def _model_problem(model: Any) -> str | None:
         numeric = isinstance(value, Real) and not isinstance(value, bool)
         if numeric and not (_is_number(value) and abs(value) <= MAX_HYPERPARAMETER):
             return f"model parameter {key!r} = {value!r} is not a finite number within ±{MAX_HYPERPARAMETER:g}"
+    temperature = model.get("temperature", 1.0)
+    if not (_is_number(temperature) and 0 < temperature <= MAX_HYPERPARAMETER):
+        return f"`model.temperature` must be a positive number up to {MAX_HYPERPARAMETER:g}, got {temperature!r}"
     ensemble = model.get("ensemble")
     if ensemble is not None:
         members = ensemble.get("members") if isinstance(ensemble, dict) else None

@@ -2,7 +2,7 @@
 
 The exported graph maps unscaled feature windows `windows` (batch, seq_len, features), float32,
 with a dynamic batch axis, to `logits` and `probabilities` (batch, classes): the bundle's scaler,
-model and softmax in one graph. It is exported from the model in eval mode with the TorchScript
+model, calibration temperature and softmax in one graph. It is exported from the model in eval mode with the TorchScript
 exporter (`dynamo=False`), opset 17 by default, which handles all four models (GRU, Conv1d,
 TransformerEncoder, the pure-PyTorch Mamba2 path) without workarounds; `check_export` compares
 onnxruntime with PyTorch. The model file carries the bundle's metadata (bundle.json) and the sha256
@@ -53,13 +53,14 @@ def require(module: str, purpose: str) -> ModuleType:
 
 
 def exported_model(predictor: Predictor) -> nn.Module:
-    """Unscaled feature windows → (logits, probabilities): the bundle's scaler, model and softmax as one module."""
+    """Unscaled feature windows → (logits, probabilities): the bundle's scaler, model, temperature and softmax as
+    one module (the logits are the calibrated ones, divided by the temperature)."""
     import torch
 
     class ExportedModel(torch.nn.Module):
         def __init__(self) -> None:
             super().__init__()
-            self.model = predictor.model.eval()
+            self.model = predictor.calibrated_model.eval()
             self.register_buffer("mean", torch.from_numpy(predictor.mean))
             self.register_buffer("scale", torch.from_numpy(predictor.scale))
 
@@ -198,7 +199,7 @@ def check_export(predictor: Predictor, exported: OnnxPredictor, windows: NDArray
 
     windows = synthetic_windows(predictor, 256) if windows is None else np.asarray(windows, dtype=np.float32)
     with torch.inference_mode():
-        logits = predictor.model(torch.from_numpy(predictor.scale_windows(windows))).numpy()
+        logits = predictor.calibrated_model(torch.from_numpy(predictor.scale_windows(windows))).numpy()
     probabilities = predictor.predict_windows_proba(windows)
     return {
         "windows": len(windows),

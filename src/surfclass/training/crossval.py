@@ -3,8 +3,8 @@
 Every chunk (or run) is tested exactly once across the folds. Each fold is an ordinary run (its own
 bundle, scaler fitted on its training rows, validation carved from its non-test part); the pooled result
 (`<workdir>/crossval/<dataset>/<name>/crossval.json`) holds the metrics of all folds' test windows
-together, bootstrap intervals over test chunks, chunk and time-span votes, and the per-fold figures
-with their mean ± std.
+together, bootstrap intervals over test chunks, chunk and time-span votes, the calibration figures of the
+folds' calibrated probabilities, and the per-fold figures with their mean ± std.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import pandas as pd
 
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
+from surfclass.evaluation.calibration import calibration_figures
 from surfclass.evaluation.chunks import PREDICTIONS_FILE, assign_chunks, chunk_report, read_predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.plots import plot_confusion
@@ -101,7 +102,9 @@ def pool_folds(folds: list[TrainConfig], runs: list[RunResult], workdir: str | P
         )
     pooled = pd.concat(parts, ignore_index=True)
     classes = prepared.classes
-    metrics = classification_metrics(pooled["label"].to_numpy(), pooled["predicted"].to_numpy(), classes)
+    labels = pooled["label"].to_numpy()
+    metrics = classification_metrics(labels, pooled["predicted"].to_numpy(), classes)
+    probabilities = pooled[[f"p_{name}" for name in classes]].to_numpy()
     keys = ("test_accuracy", "test_macro_f1", "val_accuracy")
     return {
         "dataset": first.dataset,
@@ -111,7 +114,11 @@ def pool_folds(folds: list[TrainConfig], runs: list[RunResult], workdir: str | P
         "folds": first.split.folds,
         "split": replace(first.split, fold=0).to_dict(),
         "seed": first.seed,
-        "pooled": {**metrics, **chunk_report(pooled, len(classes), view.rate)},
+        "pooled": {
+            **metrics,
+            **chunk_report(pooled, len(classes), view.rate),
+            "calibration": calibration_figures(probabilities, labels),
+        },
         "per_fold": per_fold,
         "fold_mean": {key: statistics.fmean(f[key] for f in per_fold) for key in keys},
         "fold_std": {key: statistics.stdev(f[key] for f in per_fold) for key in keys},

@@ -73,14 +73,14 @@ def run_epoch(
 
 
 @torch.no_grad()
-def predict_probabilities(model: nn.Module, windows: Windows, batch_size: int, device: torch.device) -> np.ndarray:
-    """Class probabilities (windows, classes) of `windows`, in window order."""
+def predict_logits(model: nn.Module, windows: Windows, batch_size: int, device: torch.device) -> np.ndarray:
+    """Logits (windows, classes) of `windows` as float32, in window order (their softmax: class probabilities)."""
     model.eval()
     parts = []
     for x, _ in windows.batches(batch_size):
         with autocast(device):
             logits = model(torch.from_numpy(x).to(device))
-        parts.append(torch.softmax(logits.float(), dim=-1).cpu().numpy())
+        parts.append(logits.float().cpu().numpy())
     return np.concatenate(parts)
 
 

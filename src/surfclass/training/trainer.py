@@ -21,15 +21,17 @@ from torch import nn
 
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
+from surfclass.evaluation.calibration import calibration_report, fit_temperature
 from surfclass.evaluation.chunks import assign_chunks, chunk_report, predictions_frame, write_predictions
 from surfclass.evaluation.metrics import classification_metrics
-from surfclass.evaluation.plots import plot_confusion, plot_curves
+from surfclass.evaluation.plots import plot_confusion, plot_curves, plot_reliability
 from surfclass.inference.bundle import save_bundle
 from surfclass.inference.meta import BUNDLE_FILE, bundle_meta
 from surfclass.io import read_json, write_json_atomic, write_text_atomic
 from surfclass.locks import LOCK_FILE, exclusive
 from surfclass.models import baseline_function, create_model, is_baseline
 from surfclass.models.ensemble import Ensemble
+from surfclass.models.temperature import with_temperature
 from surfclass.paths import resolve_workdir
 from surfclass.progress import STDERR
 from surfclass.training.checkpoint import (
@@ -39,7 +41,7 @@ from surfclass.training.checkpoint import (
 )
 from surfclass.training.config import TrainConfig
 from surfclass.training.data import ScaledData, WindowData, scaled_data, window_data
-from surfclass.training.fit import FitState, Fitter, fit, pick_device, predict_probabilities, run_epoch
+from surfclass.training.fit import FitState, Fitter, fit, pick_device, predict_logits, run_epoch
 from surfclass.windows import Windows
 
 CONFIG_FILE = "config.json"
@@ -134,9 +136,9 @@ def train_locked(
     }
     title = f"{config.dataset} {config.features} {config.model} ({config.split.protocol} protocol)"
     plot_curves(state.history, run_dir / "curves.png", title)
-    return finish_run(
-        config, prepared, data, model, metrics, run_dir, title, "resumed" if checkpoints[0] else "trained", device
-    )
+    status = "resumed" if checkpoints[0] else "trained"
+    held_out = [(model, data.windows["val"])]
+    return finish_run(config, prepared, data, model, held_out, metrics, run_dir, title, status, device)
 
 
 def member_dir(run_dir: Path, fold: int) -> Path:
@@ -274,9 +276,8 @@ def train_ensemble(
         },
     }
     title = f"{config.dataset} {config.features} {config.model} ×{config.ensemble} ({config.split.protocol} protocol)"
-    result = finish_run(
-        config, prepared, data, ensemble, metrics, run_dir, title, "resumed" if any(checkpoints) else "trained", device
-    )
+    status = "resumed" if any(checkpoints) else "trained"
+    result = finish_run(config, prepared, data, ensemble, out_of_fold, metrics, run_dir, title, status, device)
     for fold in range(config.ensemble):
         clear_checkpoint(member_dir(run_dir, fold))
     return result
@@ -287,24 +288,53 @@ def finish_run(
     prepared: PreparedDataset,
     data: WindowData,
     model: nn.Module,
+    held_out: list[tuple[nn.Module, Windows]],
     metrics: dict[str, Any],
     run_dir: Path,
     title: str,
     status: str,
     device: torch.device,
 ) -> RunResult:
-    """Write the test predictions, the confusion plot, metrics.json and the bundle (last: it marks the run complete)."""
+    """Calibrate, then write the test predictions, the confusion and reliability plots, metrics.json and the
+    bundle (last: it marks the run complete).
+
+    The temperature is fitted on the `held_out` windows, each predicted by a model that did not train on it
+    (the validation windows; an ensemble's out-of-fold ones); the test windows only report its effect.
+    """
     test = data.windows["test"]
-    probabilities = predict_probabilities(model, test, config.batch_size, device)
+    val_logits, val_labels = pooled_logits(held_out, config.batch_size, device)
+    test_logits = predict_logits(model, test, config.batch_size, device)
+    temperature = fit_temperature(val_logits, val_labels)
+    fitted_on = "out-of-fold validation windows" if len(held_out) > 1 else "validation windows"
+    metrics["calibration"] = calibration_report(
+        temperature, {"val": val_logits, "test": test_logits}, {"val": val_labels, "test": test.labels}, fitted_on
+    )
+    calibrated = with_temperature(model, temperature)
+    probabilities = predict_probabilities(calibrated, test, config.batch_size, device)
     predictions = predictions_frame(test, probabilities, prepared.classes)
     write_predictions(run_dir, predictions)
     chunked = assign_chunks(predictions, data.split.chunks, data.seq_len)
     metrics["test"].update(chunk_report(chunked, len(prepared.classes), data.view.rate))
     plot_confusion(metrics["test"]["confusion"], prepared.classes, run_dir / "confusion.png", title)
+    plot_reliability(test_logits, test.labels, temperature, run_dir / "reliability.png", f"{title}, test windows")
     write_json_atomic(run_dir / "metrics.json", metrics)
-    save_bundle(run_dir, model.cpu(), bundle_meta(config.to_dict(), prepared, data, config.resolved_params(), metrics))
+    meta = bundle_meta(config.to_dict(), prepared, data, config.resolved_params(), metrics)
+    save_bundle(run_dir, model.cpu(), meta)
     clear_checkpoint(run_dir)
     return RunResult(run_dir, status, metrics)
+
+
+def predict_probabilities(model: nn.Module, windows: Windows, batch_size: int, device: torch.device) -> np.ndarray:
+    """Class probabilities (windows, classes) of `windows`, in window order."""
+    return torch.softmax(torch.from_numpy(predict_logits(model, windows, batch_size, device)), dim=-1).numpy()
+
+
+def pooled_logits(
+    parts: list[tuple[nn.Module, Windows]], batch_size: int, device: torch.device
+) -> tuple[np.ndarray, np.ndarray]:
+    """The logits and labels of several models, each on its own windows, in one array each."""
+    logits = [predict_logits(model, windows, batch_size, device) for model, windows in parts]
+    return np.concatenate(logits), np.concatenate([windows.labels for _, windows in parts])
 
 
 def window_metrics(
