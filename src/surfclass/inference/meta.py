@@ -38,6 +38,8 @@ REQUIRED_KEYS = ("format", "model", "dataset", "classes", "features", "view", "s
 #: the longest window (rows) a bundle may describe, and the largest hyper-parameter value of a deep model
 MAX_SEQ_LEN = 1_000_000
 MAX_HYPERPARAMETER = 1_000_000
+#: bundle.json's `rejection` entry: the score, the threshold below which a window is unknown, its target rate
+REJECTION_KEYS = ("score", "threshold", "target_false_rejection")
 #: a scaler statistic must lie within float32's range, a scale be at least its smallest normal number
 _FLOAT32 = np.finfo(np.float32)
 
@@ -79,8 +81,10 @@ def bundle_meta(
             "members": members,
             "member_val": [{k: m[k] for k in keys} for m in metrics["training"]["members"]],
         }
+    rejection = metrics.get("rejection")
     return {
         "model": model,
+        **({"rejection": {k: rejection[k] for k in REJECTION_KEYS}} if rejection else {}),
         "dataset": train_config["dataset"],
         "classes": prepared.classes,
         "features": {"name": train_config["features"], "columns": list(data.features.columns)},
@@ -241,6 +245,14 @@ def validate_meta(meta: Any, run_dir: Path | None = None, source: str | Path | N
         fail(problem)
     if not isinstance(meta["definition"], dict):
         fail("`definition` must be an object (the dataset definition)")
+    rejection = meta.get("rejection")
+    if rejection is not None and not (
+        isinstance(rejection, dict)
+        and rejection.get("score") == "max_probability"
+        and _is_number(rejection.get("threshold"))
+        and 0 <= rejection["threshold"] <= 1
+    ):
+        fail("`rejection` must be an object with score 'max_probability' and a `threshold` in [0, 1]")
     if run_dir is not None:
         model = meta["model"]
         bundle_file(run_dir, model["state"].get("file") if is_baseline(model["name"]) else WEIGHTS_FILE)

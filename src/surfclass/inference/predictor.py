@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from surfclass.errors import ConfigError
 from surfclass.inference.features import TIME, FeatureFrame, InputPlan, compute_features, input_plan
+from surfclass.inference.smoothing import make_smoother, smooth_sequence
 from surfclass.io import replacing
 
 if TYPE_CHECKING:
@@ -33,6 +34,8 @@ if TYPE_CHECKING:
 
 #: windows per model call in batch prediction
 BATCH_SIZE = 4096
+#: the label of a rejected window (its top class probability below the bundle's threshold)
+UNKNOWN = "unknown"
 
 
 class BasePredictor:
@@ -44,6 +47,9 @@ class BasePredictor:
         #: refuse raw input (batch or stream) whose times do not match each stream's trained rate
         #: (within a factor `RATE_FACTOR`); set False to predict on such data anyway
         self.check_rates = True
+        #: windows whose top class probability is below this are `unknown` when rejecting (bundle.json's
+        #: `rejection.threshold`, chosen on validation windows; None for bundles without one); may be changed
+        self.threshold: float | None = meta.get("rejection", {}).get("threshold")
 
     def __repr__(self) -> str:
         model = self.meta["model"]
@@ -109,9 +115,22 @@ class BasePredictor:
         ]
         return np.concatenate(out) if out else np.empty((0, len(self.classes)), dtype=np.float32)
 
-    def predict_windows(self, windows: NDArray) -> NDArray:
-        """Class names of unscaled feature windows."""
-        return np.asarray(self.classes)[self.predict_windows_proba(windows).argmax(axis=1)]
+    def predict_windows(self, windows: NDArray, reject: bool = False) -> NDArray:
+        """Class names of unscaled feature windows (`unknown` below the threshold with `reject`)."""
+        return self.labels(self.predict_windows_proba(windows), reject)
+
+    def labels(self, probabilities: NDArray, reject: bool = False) -> NDArray:
+        """The class name of each row of probabilities; with `reject`, `unknown` where the top probability is
+        below `threshold`."""
+        labels = np.asarray(self.classes, dtype=object)[probabilities.argmax(axis=1)]
+        if reject:
+            if self.threshold is None:
+                raise ConfigError(
+                    f"{self.path or 'this bundle'} has no rejection threshold (a baseline, or trained by an older "
+                    "surfclass); set predictor.threshold or predict without rejection"
+                )
+            labels[probabilities.max(axis=1) < self.threshold] = UNKNOWN
+        return labels
 
     # --- raw channels -------------------------------------------------------------------------------------------
 
@@ -185,11 +204,19 @@ class BasePredictor:
         *,
         columns: Sequence[str] | Mapping[str, Sequence[str]] | None = None,
         hop: int = 1,
+        reject: bool = False,
+        smoothing: str | None = None,
         **streams: Any,
     ) -> NDArray:
-        """Class names per window of raw input (see `features`); a plain array is feature windows."""
+        """Class names per window of raw input (see `features`; a plain array is feature windows), smoothed over
+        consecutive windows with `smoothing` (`surfclass.inference.smoothing`), `unknown` where rejected."""
         probabilities = self.predict_proba(data, columns=columns, hop=hop, **streams)
-        return np.asarray(self.classes)[probabilities.argmax(axis=1)]
+        return self.labels(self.smoothed(probabilities, hop, smoothing), reject)
+
+    def smoothed(self, probabilities: NDArray, hop: int, smoothing: str | None) -> NDArray:
+        """Probabilities of consecutive windows `hop` rows apart, through the filter `smoothing` names (if any)."""
+        smoother = make_smoother(smoothing, hop / self.rate, len(self.classes))
+        return probabilities if smoother is None else smooth_sequence(probabilities, smoother)
 
     def predict_table(
         self,
@@ -198,31 +225,40 @@ class BasePredictor:
         *,
         columns: Sequence[str] | Mapping[str, Sequence[str]] | None = None,
         hop: int = 1,
+        reject: bool = False,
+        smoothing: str | None = None,
         **streams: Any,
     ) -> pd.DataFrame:
-        """One row per window of raw input: `row` and `time` of its last row, `label`, and `p_<class>` columns.
+        """One row per window of raw input: `row` and `time` of its last row, `label`, `score` (the top class
+        probability, which rejection compares with `threshold`) and `p_<class>` columns.
 
-        `row` indexes the clock stream's input; `time` is left out when that input had no time column.
+        `row` indexes the clock stream's input; `time` is left out when that input had no time column. With
+        `smoothing`, the probabilities (and so the label and score) are those of the filter over the rows.
         """
         frame = self.features(data, columns=columns, **streams)
         windows, ends = self._frame_windows(frame, hop)
-        probabilities = self.predict_windows_proba(windows)
+        probabilities = self.smoothed(self.predict_windows_proba(windows), hop, smoothing)
         table = {"row": frame.rows[ends]}
         if frame.time is not None:
             table[TIME] = frame.time[ends]
-        table["label"] = np.asarray(self.classes, dtype=object)[probabilities.argmax(axis=1)]
+        table["label"] = self.labels(probabilities, reject)
+        table["score"] = probabilities.max(axis=1)
         table.update({f"p_{name}": probabilities[:, k] for k, name in enumerate(self.classes)})
         return pd.DataFrame(table)
 
-    def stream(self, hop: int = 1, delay: float = 0.0) -> StreamingPredictor:
+    def stream(
+        self, hop: int = 1, delay: float = 0.0, reject: bool = False, smoothing: str | None = None
+    ) -> StreamingPredictor:
         """A streaming predictor: push raw samples one at a time, get a prediction every `hop` rows.
 
         `delay` (s): how long a clock-stream sample may wait for the other streams to reach its time
-        (`math.inf`: any order of the streams; see `surfclass.inference.stream`).
+        (`math.inf`: any order of the streams; see `surfclass.inference.stream`). `smoothing` filters the
+        probabilities over the predictions (`surfclass.inference.smoothing`); `reject` labels a prediction
+        `unknown` when its top probability is below `threshold`.
         """
         from surfclass.inference.stream import StreamingPredictor
 
-        return StreamingPredictor(self, hop=hop, delay=delay)
+        return StreamingPredictor(self, hop=hop, delay=delay, reject=reject, smoothing=smoothing)
 
 
 def write_csv_atomic(table: pd.DataFrame, path: Path) -> None:

@@ -28,6 +28,10 @@ which ends a run one motor period after its last motor sample, a stream keeps ho
 Sample values and times go through the type rule of batch input (`features.check_numeric`): numbers,
 not text or booleans, and finite. Once a stream has `RATE_STEPS` time steps, their median must match the
 stream's trained rate within a factor 2, as in batch input (`predictor.check_rates = False` turns it off).
+
+With `smoothing`, each prediction carries the filtered probabilities (`surfclass.inference.smoothing`), equal
+to `predict_table(..., smoothing=...)` on the same samples; with `reject`, its label is `unknown` when its top
+probability is below the predictor's `threshold`.
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ from numpy.typing import NDArray
 
 from surfclass.errors import ConfigError
 from surfclass.inference.features import TIME, Derivation, Source, check_numeric, check_source_rate
+from surfclass.inference.smoothing import make_smoother
 
 if TYPE_CHECKING:
     from surfclass.inference.predictor import BasePredictor
@@ -54,10 +59,12 @@ RATE_STEPS = 16
 
 
 class Prediction(NamedTuple):
-    """The class name and class probabilities of the window ending at one clock sample (`feed` gives its time)."""
+    """The class name (`unknown` when rejected), class probabilities and score (the top probability) of the
+    window ending at one clock sample (`feed` gives its time); smoothed when the stream smooths."""
 
     label: str
     probabilities: NDArray
+    score: float = math.nan
 
 
 def _apply(derivation: Derivation, values: dict[str, float]) -> None:
@@ -84,7 +91,14 @@ class _Stage:
 class StreamingPredictor:
     """Push raw samples with `push` (or `feed`); see the module docstring for multi-rate bundles and `delay`."""
 
-    def __init__(self, predictor: BasePredictor, hop: int = 1, delay: float = 0.0) -> None:
+    def __init__(
+        self,
+        predictor: BasePredictor,
+        hop: int = 1,
+        delay: float = 0.0,
+        reject: bool = False,
+        smoothing: str | None = None,
+    ) -> None:
         if not (isinstance(hop, int | np.integer) and hop >= 1):
             raise ConfigError(f"hop must be an integer >= 1, got {hop!r}")
         if isinstance(delay, bool) or not (isinstance(delay, int | float | np.integer | np.floating) and delay >= 0):
@@ -100,7 +114,9 @@ class StreamingPredictor:
         self.plan = plan
         self.hop = int(hop)
         self.delay = float(delay)
-        self._classes = np.asarray(predictor.classes)
+        self.reject = reject
+        predictor.labels(np.ones((1, len(predictor.classes))), reject)  # no threshold to reject with: refused now
+        self.smoother = make_smoother(smoothing, self.hop / predictor.rate, len(predictor.classes))
         self._length = predictor.seq_len
         self._ring = np.zeros((2 * self._length, len(plan.features)), dtype=np.float32)
         # a derivation reading one aligned stream only runs when that stream is held; the others at each clock sample
@@ -121,8 +137,11 @@ class StreamingPredictor:
         self.reset()
 
     def reset(self) -> None:
-        """Forget all samples, queued ones too (e.g. after a gap or when the clock jumps back)."""
+        """Forget all samples, queued ones too, and the smoothed estimate (e.g. after a gap or when the clock jumps
+        back)."""
         self._count = 0
+        if self.smoother is not None:
+            self.smoother.reset()
         for stage in self._stages.values():
             stage.held = stage.held_row = None
         self._last_time = {s.name: -np.inf for s in self.plan.sources}
@@ -291,4 +310,7 @@ class StreamingPredictor:
             return None
         window = self._ring[position + 1 : position + 1 + self._length]
         probabilities = self.predictor._probabilities(window[None])[0]
-        return Prediction(str(self._classes[probabilities.argmax()]), probabilities)
+        if self.smoother is not None:
+            probabilities = self.smoother.update(probabilities)
+        label = self.predictor.labels(probabilities[None], self.reject)[0]
+        return Prediction(str(label), probabilities, float(probabilities.max()))

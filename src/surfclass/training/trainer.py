@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+from scipy.special import softmax
 from torch import nn
 
 from surfclass.datasets.store import PreparedDataset
@@ -24,6 +25,7 @@ from surfclass.errors import ConfigError
 from surfclass.evaluation.calibration import calibration_report, fit_temperature
 from surfclass.evaluation.chunks import assign_chunks, chunk_report, predictions_frame, write_predictions
 from surfclass.evaluation.metrics import classification_metrics
+from surfclass.evaluation.open_set import FALSE_REJECTION, max_probability, rejection_report, rejection_threshold
 from surfclass.evaluation.plots import plot_confusion, plot_curves, plot_reliability
 from surfclass.inference.bundle import save_bundle
 from surfclass.inference.meta import BUNDLE_FILE, bundle_meta
@@ -295,11 +297,12 @@ def finish_run(
     status: str,
     device: torch.device,
 ) -> RunResult:
-    """Calibrate, then write the test predictions, the confusion and reliability plots, metrics.json and the
-    bundle (last: it marks the run complete).
+    """Calibrate, choose the rejection threshold, then write the test predictions, the confusion and reliability
+    plots, metrics.json and the bundle (last: it marks the run complete).
 
-    The temperature is fitted on the `held_out` windows, each predicted by a model that did not train on it
-    (the validation windows; an ensemble's out-of-fold ones); the test windows only report its effect.
+    The temperature and the threshold (which rejects `FALSE_REJECTION` of the calibrated windows) are fitted on
+    the `held_out` windows, each predicted by a model that did not train on it (the validation windows; an
+    ensemble's out-of-fold ones); the test windows only report their effect.
     """
     test = data.windows["test"]
     val_logits, val_labels = pooled_logits(held_out, config.batch_size, device)
@@ -311,6 +314,14 @@ def finish_run(
     )
     calibrated = with_temperature(model, temperature)
     probabilities = predict_probabilities(calibrated, test, config.batch_size, device)
+    val_probabilities = softmax(val_logits / temperature, axis=1)
+    threshold = rejection_threshold(max_probability(val_probabilities), FALSE_REJECTION)
+    metrics["rejection"] = rejection_report(
+        threshold,
+        {"val": val_probabilities, "test": probabilities},
+        {"val": val_labels, "test": test.labels},
+        FALSE_REJECTION,
+    )
     predictions = predictions_frame(test, probabilities, prepared.classes)
     write_predictions(run_dir, predictions)
     chunked = assign_chunks(predictions, data.split.chunks, data.seq_len)
