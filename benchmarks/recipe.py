@@ -6,7 +6,7 @@
 
 Each cell (model × feature set of `--protocol`) is trained again with the window length, hyper-parameters
 and learning rate its record in the table holds (tuned on the proxy split only) and on the table's budget
-schedule and stride (`surfclass.reproduce.runner.cell_train_config`), once per seed and variant. A variant
+schedule and stride (`surfclass.reproduce.runner.table_cell_config`), once per seed and variant. A variant
 is knobs joined by `+`: `single` (the cell as the table trained it), `ensembleK` (a cross-fitted ensemble of
 K members), `accuracy` (`--monitor val_accuracy`), `resampled` (`--resample-train`), `smoothX`
 (`--label-smoothing X`), `gapS` (a guard gap of
@@ -31,8 +31,7 @@ from typing import Any
 from surfclass.datasets.store import PreparedDataset
 from surfclass.io import read_json, write_json_atomic
 from surfclass.reproduce.budgets import Budget
-from surfclass.reproduce.runner import cell_train_config
-from surfclass.splits import SplitConfig
+from surfclass.reproduce.runner import table_cell_config
 from surfclass.training import TrainConfig, train
 from surfclass.training.crossval import cross_validate
 
@@ -112,24 +111,11 @@ def main() -> None:
     table = read_json(args.table)
     budget = Budget(**table["budget"])
     prepared = PreparedDataset.open(table["dataset"], args.workdir)
-    split = SplitConfig(protocol=args.protocol, chunk_seconds=table["chunk_seconds"], seed=table["split_seed"])
-    records = {(r["protocol"], r["model"], r["features"]): r for r in table["records"] if "features" in r}
     rows = read_json(args.out) if args.out.is_file() else []
     done = {(r["model"], r["features"], r["variant"], r["seed"]) for r in rows}
     for model in args.models.split(","):
         for features in args.sets.split(","):
-            record = records[(args.protocol, model, features)]
-            cell = TrainConfig(
-                dataset=table["dataset"],
-                model=model,
-                features=features,
-                split=split,
-                seq_len=record["seq_len"],
-                params=record["params"],
-                lr=record["lr"],
-                threads=1,
-            )
-            base = cell_train_config(budget, cell, prepared.view(record["view"]).rate)
+            base = table_cell_config(table, prepared, model, features, args.protocol)
             for seed in [int(s) for s in args.seeds.split(",")]:
                 for variant in args.variants.split(","):
                     if (model, features, variant, seed) in done:

@@ -716,14 +716,30 @@ def predict_command(
     any_rate: Annotated[
         bool, typer.Option(help="Predict even when a stream's times do not match the rate the bundle was trained on.")
     ] = False,
+    reject: Annotated[
+        bool,
+        typer.Option(help="Label `unknown` the windows whose top probability is below the bundle's threshold."),
+    ] = False,
+    threshold: Annotated[
+        float | None, typer.Option(help="Rejection threshold instead of the bundle's (a probability, with --reject).")
+    ] = None,
+    smooth: Annotated[
+        str | None,
+        typer.Option(help="Smooth over consecutive windows: ema[:SECONDS] (default 1) or hmm[:SWITCHES/s] (0.2)."),
+    ] = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Classify the windows of raw-channel CSV files: row and time of each window's last row, label, probabilities."""
+    """Classify the windows of raw-channel CSV files: row and time of each window's last row, label, score and
+    probabilities."""
     from surfclass.inference import load
     from surfclass.inference.predictor import read_csv_input, write_csv_atomic
 
     predictor = load(bundle)
     predictor.check_rates = not any_rate
+    if threshold is not None:
+        if not (reject and 0.0 <= threshold <= 1.0):
+            raise ConfigError(f"--threshold {threshold} needs --reject and a probability in [0, 1]")
+        predictor.threshold = threshold
     plan = predictor.inputs
     frames = {plan.clock.name: read_csv_input(input_file)}
     if len(plan.sources) > 2:
@@ -734,7 +750,7 @@ def predict_command(
         frames[plan.aligned[0].name] = read_csv_input(motors)
     elif motors is not None:
         raise ConfigError(f"this bundle reads one stream, {plan.describe()}; --motors does not apply")
-    table = predictor.predict_table(frames, hop=hop)
+    table = predictor.predict_table(frames, hop=hop, reject=reject, smoothing=smooth)
     if out is None:
         if as_json:
             print_json({"bundle": str(predictor.path), "windows": len(table), "predictions": table.to_dict("records")})

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 
 import pandas as pd
@@ -25,15 +26,27 @@ def test_predict_writes_the_window_predictions_as_csv(imu_bundle, real_run, tmp_
     written = pd.read_csv(out)
     predictor = surfclass.load(imu_bundle)
     expected = predictor.predict_table(**real_run, hop=10)
-    assert list(written.columns) == ["row", "time", "label", *(f"p_{c}" for c in predictor.classes)]
+    assert list(written.columns) == ["row", "time", "label", "score", *(f"p_{c}" for c in predictor.classes)]
     pd.testing.assert_frame_equal(written, expected, check_dtype=False, atol=1e-7)
     summary = json.loads(result.stdout)
     assert summary["windows"] == len(expected) and sum(summary["labels"].values()) == len(expected)
     assert not list(out.parent.glob(".*"))  # the temporary file was renamed into place
     stdout = runner.invoke(app, args)
-    assert stdout.exit_code == 0 and stdout.stdout.splitlines()[0].startswith("row,time,label,p_asphalt")
+    assert stdout.exit_code == 0 and stdout.stdout.splitlines()[0].startswith("row,time,label,score,p_asphalt")
     records = json.loads(runner.invoke(app, [*args, "--json"]).stdout)["predictions"]
     assert len(records) == len(expected) and set(records[0]) == set(expected.columns)
+
+    threshold = float(expected["score"].median())
+    rejecting = runner.invoke(app, [*args, "--reject", "--threshold", str(threshold), "--smooth", "hmm:0.5"])
+    assert rejecting.exit_code == 0, rejecting.output
+    table = pd.read_csv(io.StringIO(rejecting.stdout))
+    predictor.threshold = threshold
+    smoothed = predictor.predict_table(**real_run, hop=10, reject=True, smoothing="hmm:0.5")
+    assert table["label"].tolist() == smoothed["label"].tolist() and "unknown" in set(table["label"])
+    no_reject = runner.invoke(app, [*args, "--threshold", "0.5"])
+    assert no_reject.exit_code == 2 and "needs --reject" in no_reject.stderr
+    bad_smooth = runner.invoke(app, [*args, "--smooth", "median"])
+    assert bad_smooth.exit_code == 2 and "unknown smoothing 'median'" in bad_smooth.stderr
 
 
 def test_predict_errors_are_one_line(imu_bundle, pro_bundle, real_run, tmp_path):

@@ -38,7 +38,7 @@ def test_imu_bundle_on_a_real_run_equals_the_prepared_view(imu_bundle, borealtc,
     labels = predictor.predict({"imu": real_run["imu"], "motors": real_run["motors"]}, hop=9)
     np.testing.assert_array_equal(labels, predictor.predict_windows(windows))
     table = predictor.predict_table(imu=real_run["imu"], motors=real_run["motors"], hop=9)
-    assert list(table.columns) == ["row", "time", "label", *(f"p_{c}" for c in predictor.classes)]
+    assert list(table.columns) == ["row", "time", "label", "score", *(f"p_{c}" for c in predictor.classes)]
     assert table["row"].iloc[0] == predictor.seq_len - 1 and np.diff(table["row"]).tolist() == [9] * (len(table) - 1)
 
 

@@ -66,7 +66,7 @@ def test_predict_refuses_another_rate_in_one_line_and_any_rate_predicts(pro_bund
     assert refused.output.count("\n") == 1 and "--any-rate" in refused.output
     accepted = CliRunner().invoke(app, ["predict", str(pro_bundle), "--input", str(path), "--any-rate"])
     assert accepted.exit_code == 0, accepted.output
-    assert accepted.output.splitlines()[0].startswith("row,time,label,p_")
+    assert accepted.output.splitlines()[0].startswith("row,time,label,score,p_")
 
 
 def test_a_predictor_shows_what_it_is_and_its_classes_in_probability_order(pro_bundle):

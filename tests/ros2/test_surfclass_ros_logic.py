@@ -21,6 +21,7 @@ from surfclass_ros.logic import (
     JointChannel,
     MessageError,
     SurfaceEstimator,
+    hypotheses,
     imu_sample,
     joint_mapping,
     joint_sample,
@@ -189,6 +190,24 @@ def test_estimates_equal_batch_prediction_by_the_stamps(imu_bundle, onnx_model, 
     assert [e.label for e in common] == [estimator.classes[i] for i in probabilities.argmax(1)]
     status = estimator.diagnostic()
     assert status.level == "OK" and status.values["estimates"] == str(len(estimates))
+
+
+def test_rejected_estimates_are_published_as_unknown(onnx_model, logs):
+    """With `reject` (the node's default), an estimate below the threshold is `unknown`, published first."""
+    predictor = load_onnx(onnx_model, threads=1)
+    predictor.threshold = 0.99  # above every probability of this briefly trained model
+    estimator = SurfaceEstimator(predictor, default_mapping(), hop=5, delay=0.05, reject=True, smoothing="ema:0.5")
+    estimates, _ = feed(estimator, arrivals(logs, 0.0))
+    assert estimates and all(e.label == "unknown" for e in estimates)
+    first = estimates[0]
+    pairs = hypotheses(first, estimator.classes)
+    assert (
+        pairs[0] == ("unknown", pytest.approx(first.probabilities.max())) and len(pairs) == len(estimator.classes) + 1
+    )
+    predictor.threshold = 0.0
+    accepted, _ = feed(SurfaceEstimator(predictor, default_mapping(), hop=5, reject=True), arrivals(logs, 0.0))
+    assert "unknown" not in {e.label for e in accepted}
+    assert [name for name, _ in hypotheses(accepted[0], estimator.classes)] == estimator.classes
 
 
 def test_late_joint_states_without_delay_are_refused(onnx_model, logs):

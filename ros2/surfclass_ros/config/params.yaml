@@ -7,6 +7,8 @@ surface_classifier:
     delay: 0.05           # seconds an IMU sample waits for the joint states of its time (late messages)
     reset_after: 1.0      # stamps jumping back by more than this many seconds (a bag loop) restart the stream
     frame_id: base_link   # frame_id of the published classifications
+    reject: true          # publish `unknown` below the bundle's rejection threshold (false for bundles without one)
+    smoothing: ""         # "ema[:SECONDS]" or "hmm[:SWITCHES_PER_SECOND]" over consecutive estimates; "" for none
     # bundle channel <- "<joint>/<field>" of sensor_msgs/JointState (field: position, velocity or effort)
     joints:
       curL: left_wheel_joint/effort

@@ -51,6 +51,8 @@ PARAMETERS: dict[str, Any] = {
     "delay": 0.05,  # seconds an IMU sample waits for the joint states of its time
     "reset_after": 1.0,  # stamps jumping back by more than this (s) restart the stream
     "frame_id": "base_link",  # frame_id of the published classifications
+    "reject": True,  # publish `unknown` when the top probability is below the bundle's threshold
+    "smoothing": "",  # "ema[:SECONDS]" or "hmm[:SWITCHES_PER_SECOND]" over consecutive estimates; "" for none
     **{f"joints.{channel}": source for channel, source in DEFAULT_JOINTS.items()},
     **{f"scales.{channel}": 1.0 for channel in DEFAULT_JOINTS},
 }
@@ -143,11 +145,20 @@ def split_streams(plan: InputPlan) -> tuple[Source | None, Source | None]:
 
 @dataclass(frozen=True)
 class Estimate:
-    """The surface at one clock-stream sample: its time (s), the class name and the class probabilities."""
+    """The surface at one clock-stream sample: its time (s), the class name (`unknown` when rejected), the class
+    probabilities and the score (the top probability)."""
 
     time: float
     label: str
     probabilities: NDArray
+    score: float = math.nan
+
+
+def hypotheses(estimate: Estimate, classes: Sequence[str]) -> list[tuple[str, float]]:
+    """The (class_id, score) pairs of a published Classification: every class with its probability, after
+    (`unknown`, top probability) when the estimate was rejected."""
+    scores = list(zip(classes, estimate.probabilities.tolist(), strict=True))
+    return [("unknown", float(estimate.score)), *scores] if estimate.label == "unknown" else scores
 
 
 @dataclass(frozen=True)
@@ -185,6 +196,8 @@ class SurfaceEstimator:
         hop: int = 10,
         delay: float = 0.05,
         reset_after: float = 1.0,
+        reject: bool = False,
+        smoothing: str | None = None,
     ) -> None:
         self.classes = list(predictor.classes)
         self.imu, self.joints = split_streams(predictor.inputs)
@@ -194,7 +207,7 @@ class SurfaceEstimator:
             if unmapped:
                 raise ConfigError(f"the joint mapping lacks {', '.join(unmapped)} of the {self.joints.name} stream")
             self.mapping = {c: self.mapping[c] for c in self.joints.columns}
-        self.stream = predictor.stream(hop=hop, delay=delay)
+        self.stream = predictor.stream(hop=hop, delay=delay, reject=reject, smoothing=smoothing or None)
         self.reset_after = float(reset_after)
         self._multi = len(predictor.inputs.sources) > 1
         self._last = {s.name: -math.inf for s in predictor.inputs.sources}
@@ -223,7 +236,7 @@ class SurfaceEstimator:
         except (MessageError, SurfclassError) as exc:
             return self._refuse(f"{source.name} sample refused: {exc}")
         self._last[source.name] = t
-        estimates = [Estimate(time, p.label, p.probabilities) for time, p in released]
+        estimates = [Estimate(time, p.label, p.probabilities, p.score) for time, p in released]
         for counts in (self._total, self._period):
             counts.accepted += 1
             counts.estimates += len(estimates)

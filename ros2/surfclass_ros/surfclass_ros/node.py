@@ -17,7 +17,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from surfclass_ros.logic import PARAMETERS, SurfaceEstimator, Update, joint_mapping, split_streams, stamp_parts
+from surfclass_ros.logic import (
+    PARAMETERS,
+    SurfaceEstimator,
+    Update,
+    hypotheses,
+    joint_mapping,
+    split_streams,
+    stamp_parts,
+)
 
 NODE_NAME = "surface_classifier"
 #: seconds between two /diagnostics messages
@@ -67,6 +75,8 @@ def main(args: list[str] | None = None) -> None:
             hop=int(values["hop"]),
             delay=float(values["delay"]),
             reset_after=float(values["reset_after"]),
+            reject=bool(values["reject"]),
+            smoothing=str(values["smoothing"]),
         )
     except SurfclassError as exc:
         logger.fatal(str(exc))
@@ -84,8 +94,8 @@ def main(args: list[str] | None = None) -> None:
             message = Classification()
             message.header.stamp.sec, message.header.stamp.nanosec = stamp_parts(estimate.time)
             message.header.frame_id = frame_id
-            scores = zip(estimator.classes, estimate.probabilities.tolist(), strict=True)
-            message.results = [ObjectHypothesis(class_id=name, score=score) for name, score in scores]
+            pairs = hypotheses(estimate, estimator.classes)
+            message.results = [ObjectHypothesis(class_id=name, score=score) for name, score in pairs]
             surface.publish(message)
 
     def report() -> None:

@@ -28,7 +28,7 @@ import optuna
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError, DataError
 from surfclass.io import read_json, write_json_atomic
-from surfclass.models import BASELINES, baseline_module, is_baseline, list_models
+from surfclass.models import BASELINES, baseline_module, canonical_name, is_baseline, list_models
 from surfclass.paths import resolve_workdir
 from surfclass.reproduce.budgets import Budget
 from surfclass.reproduce.provenance import stamp
@@ -151,6 +151,30 @@ def cell_train_config(budget: Budget, cell: TrainConfig, rate: float) -> TrainCo
         grad_clip=budget.grad_clip if deep else None,
         ensemble=budget.ensemble if deep else 1,
     )
+
+
+def table_cell_config(
+    table: dict[str, Any], prepared: PreparedDataset, model: str, features: str, protocol: str = "paper"
+) -> TrainConfig:
+    """The training of one tuned cell of a reproduction table (`table.json`): its window length, hyper-parameters
+    and learning rate (tuned on the proxy split only) on the table's budget schedule, split seed and chunks."""
+    records = {(r["protocol"], r["model"], r["features"]): r for r in table["records"] if "features" in r}
+    key = (protocol, canonical_name(model), features)
+    if key not in records:
+        raise ConfigError(f"the {table['dataset']} table has no {protocol}-protocol {model} cell of {features}")
+    record = records[key]
+    split = SplitConfig(protocol=protocol, chunk_seconds=table["chunk_seconds"], seed=table["split_seed"])
+    cell = TrainConfig(
+        dataset=table["dataset"],
+        model=key[1],
+        features=features,
+        split=split,
+        seq_len=record["seq_len"],
+        params=record["params"],
+        lr=record["lr"],
+        threads=1,
+    )
+    return cell_train_config(Budget(**table["budget"]), cell, prepared.view(record["view"]).rate)
 
 
 def make_plan(config: ReproduceConfig, prepared: PreparedDataset, reference: Reference | None) -> Plan:

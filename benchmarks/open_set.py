@@ -1,0 +1,184 @@
+"""Leave-one-surface-out: how well a model trained without one surface tells that surface's windows apart.
+
+    python benchmarks/open_set.py --workdir WORK --table results/borealtc/table.json --model cnn --set set_6 \
+        --seeds 0 --out results/open-set/borealtc-cnn-set6.json
+
+For each class in turn, the table's tuned cell (`surfclass.reproduce.runner.table_cell_config`, paper protocol)
+is trained on the other classes only: their training windows (the scaler too), validation windows for early
+stopping, the temperature and the rejection threshold (5 % of validation windows). The held-out class's test
+windows are then scored against the known classes' test windows with three scores: the maximum calibrated
+probability (what bundles reject with), the energy score and the Mahalanobis distance on the penultimate layer
+(class means and a shared covariance of training windows). Reported per held-out class: AUROC, FPR at 95 % TPR,
+and at the stored threshold the known-class accuracy (all windows and accepted ones), the known windows
+rejected and the unknown windows accepted. Rows already in `--out` are kept (the script resumes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from scipy.special import softmax
+
+from surfclass.datasets.store import PreparedDataset
+from surfclass.evaluation.calibration import calibration_figures, fit_temperature
+from surfclass.evaluation.open_set import (
+    FALSE_REJECTION,
+    MahalanobisScorer,
+    detection_figures,
+    energy_score,
+    max_probability,
+    rejection_threshold,
+)
+from surfclass.io import read_json, write_json_atomic
+from surfclass.models import create_model
+from surfclass.reproduce.runner import table_cell_config
+from surfclass.splits import get_split
+from surfclass.splits.scaling import fit_scaler, scale
+from surfclass.training.config import TrainConfig
+from surfclass.training.fit import FitState, Fitter, fit, predict_logits
+from surfclass.windows import WindowSet
+
+SCORES = ("max_probability", "energy", "mahalanobis")
+
+
+def logits_and_features(model: torch.nn.Module, windows: WindowSet, batch_size: int) -> tuple[np.ndarray, np.ndarray]:
+    """The logits and the penultimate activations (the input of `model.head`) of every window."""
+    captured: list[np.ndarray] = []
+    hook = model.head.register_forward_pre_hook(lambda _, inputs: captured.append(inputs[0].detach().numpy()))
+    try:
+        logits = predict_logits(model, windows, batch_size, torch.device("cpu"))
+    finally:
+        hook.remove()
+    return logits, np.concatenate(captured)
+
+
+def held_out_row(config: TrainConfig, prepared: PreparedDataset, held: int) -> dict[str, Any]:
+    """Train `config` without class `held` and score its test windows against the known classes' ones."""
+    view, features = prepared.feature_view(config.features)
+    split = get_split(prepared, view.name, config.split)
+    classes = prepared.classes
+    known = [c for c in range(len(classes)) if c != held]
+    codes = np.full(len(classes), -1, dtype=np.int64)
+    codes[known] = np.arange(len(known))
+    labels = codes[view.labels]
+
+    def segments(role: str, keep_held: bool = False) -> np.ndarray:
+        chosen = split.segments(role)
+        return chosen[(view.labels[chosen[:, 0]] == held) == keep_held]
+
+    train_segments = segments("train")
+    rows = np.concatenate([np.arange(a, b) for a, b in train_segments])
+    data = scale(fit_scaler(view.array(features.columns), rows), view.array(features.columns))
+    length, stride = config.seq_len, config.train_stride
+    train = WindowSet(data, labels, train_segments, length, stride)
+    val = WindowSet(data, labels, segments("val"), length, stride)
+    test_known = WindowSet(data, labels, segments("test"), length)
+    test_unknown = WindowSet(data, np.zeros_like(labels), segments("test", keep_held=True), length)
+    torch.manual_seed(config.seed)
+    model = create_model(config.model, data.shape[1], len(known), length, **config.resolved_params())
+    state = fit(Fitter(model, config, torch.device("cpu")), train, val, FitState(max_epochs=config.epochs))
+    model.load_state_dict(state.best_state)
+
+    val_logits, _ = logits_and_features(model, val, config.batch_size)
+    temperature = fit_temperature(val_logits, val.labels)
+    threshold = rejection_threshold(max_probability(softmax(val_logits / temperature, axis=1)), FALSE_REJECTION)
+    _, train_features = logits_and_features(model, train, config.batch_size)
+    mahalanobis = MahalanobisScorer(train_features, train.labels)
+    scores: dict[str, dict[str, np.ndarray]] = {}
+    probabilities = {}
+    for name, windows in (("known", test_known), ("unknown", test_unknown)):
+        logits, penultimate = logits_and_features(model, windows, config.batch_size)
+        probabilities[name] = softmax(logits / temperature, axis=1)
+        scores[name] = {
+            "max_probability": max_probability(probabilities[name]),
+            "energy": energy_score(logits / temperature),
+            "mahalanobis": mahalanobis(penultimate),
+        }
+    accepted = scores["known"]["max_probability"] >= threshold
+    correct = probabilities["known"].argmax(axis=1) == test_known.labels
+    return {
+        "held_out": classes[held],
+        "known_test_windows": len(test_known),
+        "unknown_test_windows": len(test_unknown),
+        "epochs": state.epoch,
+        "temperature": temperature,
+        "threshold": threshold,
+        "known_accuracy": float(correct.mean()),
+        "known_accepted_accuracy": float(correct[accepted].mean()),
+        "known_rejected": float(1 - accepted.mean()),
+        "unknown_accepted": float((scores["unknown"]["max_probability"] >= threshold).mean()),
+        "known_ece": calibration_figures(probabilities["known"], test_known.labels)["ece"],
+        **{score: detection_figures(scores["known"][score], scores["unknown"][score]) for score in SCORES},
+    }
+
+
+def summary(rows: list[dict[str, Any]]) -> str:
+    """A markdown table: one line per held-out class, then the mean."""
+    head = "| held-out class | " + " | ".join(f"AUROC {s}" for s in SCORES) + " | FPR@95 MSP | known acc (accepted) |"
+    lines = [head, "|" + "---|" * (len(SCORES) + 3)]
+    for row in [*rows, None]:
+        if row is None:
+            mean = {s: statistics.fmean(r[s]["auroc"] for r in rows) for s in SCORES}
+            fpr = statistics.fmean(r["max_probability"]["fpr_at_95_tpr"] for r in rows)
+            accuracy = statistics.fmean(r["known_accuracy"] for r in rows)
+            accepted = statistics.fmean(r["known_accepted_accuracy"] for r in rows)
+            cells = ["**mean**", *(f"{mean[s]:.3f}" for s in SCORES), f"{fpr:.3f}", f"{accuracy:.4f} ({accepted:.4f})"]
+        else:
+            cells = [
+                row["held_out"],
+                *(f"{row[s]['auroc']:.3f}" for s in SCORES),
+                f"{row['max_probability']['fpr_at_95_tpr']:.3f}",
+                f"{row['known_accuracy']:.4f} ({row['known_accepted_accuracy']:.4f})",
+            ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workdir", type=Path, required=True)
+    parser.add_argument("--table", type=Path, required=True)
+    parser.add_argument("--model", default="cnn")
+    parser.add_argument("--set", dest="features", default="set_6")
+    parser.add_argument("--seeds", default="0")
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    table = read_json(args.table)
+    prepared = PreparedDataset.open(table["dataset"], args.workdir)
+    base = table_cell_config(table, prepared, args.model, args.features)
+    rows = read_json(args.out) if args.out.is_file() else []
+    done = {(r["held_out"], r["seed"]) for r in rows}
+    for seed in [int(s) for s in args.seeds.split(",")]:
+        for held, name in enumerate(prepared.classes):
+            if (name, seed) in done:
+                continue
+            config = replace(base, seed=seed)
+            cpu = time.process_time()
+            row = held_out_row(config, prepared, held)
+            rows.append(
+                {
+                    "dataset": table["dataset"],
+                    "model": base.model,
+                    "features": args.features,
+                    "protocol": base.split.protocol,
+                    "budget": table["budget"]["name"],
+                    "seed": seed,
+                    **row,
+                    "cpu_s": time.process_time() - cpu,
+                }
+            )
+            write_json_atomic(args.out, rows)
+            print(f"{name} seed {seed}: AUROC MSP {row['max_probability']['auroc']:.3f}", flush=True)
+    print(summary(rows))
+
+
+if __name__ == "__main__":
+    main()
