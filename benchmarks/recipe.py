@@ -80,6 +80,7 @@ def run_variant(config: TrainConfig, workdir: Path) -> dict[str, Any]:
             "chunk_vote_accuracy": figures["voting"]["chunk"]["mean_probability"],
             "val_accuracy": statistics.fmean(f["val_accuracy"] for f in pooled["per_fold"]),
             "epochs": None,
+            "test_calibrated": figures.get("calibration"),
         }
     metrics = train(config, workdir=workdir, resume=True, progress=False).metrics
     return {
@@ -88,6 +89,19 @@ def run_variant(config: TrainConfig, workdir: Path) -> dict[str, Any]:
         "test_interval": metrics["test"].get("intervals", {}).get("accuracy"),  # None for runs from before intervals
         "val_accuracy": metrics["val"]["accuracy"],
         "epochs": metrics["training"]["epochs"],
+        **calibration_columns(metrics),
+    }
+
+
+def calibration_columns(metrics: dict[str, Any]) -> dict[str, Any]:
+    """The test calibration figures (ECE, NLL, Brier) before and after the temperature, and the temperature."""
+    if "calibration" not in metrics:  # a run from before calibration
+        return {}
+    calibration = metrics["calibration"]
+    return {
+        "temperature": calibration["temperature"],
+        "test_uncalibrated": calibration["test"]["before"],
+        "test_calibrated": calibration["test"]["after"],
     }
 
 
@@ -163,6 +177,20 @@ def summary(rows: list[dict[str, Any]]) -> str:
             spread = f" ± {statistics.stdev(values):.4f}" if len(values) > 1 else ""
             texts.append(f"{statistics.fmean(values):.4f}{spread}" if values else "–")
         lines.append(f"| {' | '.join(cell)} | {','.join(map(str, sorted(seeds)))} | " + " | ".join(texts) + " |")
+    calibrated = [r for r in rows if r.get("test_uncalibrated")]
+    if calibrated:
+        lines += [
+            "",
+            "| dataset | model | set | variant | seed | temperature | test ECE raw → calibrated | NLL | Brier |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in calibrated:
+            raw, after = r["test_uncalibrated"], r["test_calibrated"]
+            lines.append(
+                f"| {r['dataset']} | {r['model']} | {r['features']} | {r['variant']} | {r['seed']} | "
+                f"{r['temperature']:.3f} | {raw['ece']:.4f} → {after['ece']:.4f} | {raw['nll']:.4f} → "
+                f"{after['nll']:.4f} | {raw['brier']:.4f} → {after['brier']:.4f} |"
+            )
     return "\n".join(lines)
 
 

@@ -6,12 +6,14 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
 from surfclass.cli import app
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
+from surfclass.evaluation.calibration import calibration_figures
 from surfclass.evaluation.chunks import read_predictions
 from surfclass.splits import SplitConfig, get_split
 from surfclass.training import TrainConfig
@@ -58,6 +60,10 @@ def test_every_window_is_tested_once_and_the_folds_pool(workdir, protocol):
     assert low <= pooled["accuracy"] <= high
     assert set(pooled["voting"]["span"]) == {"1s", "2s", "5s"}
     assert pooled["voting"]["chunk"]["chunks"] == int((lengths >= seq_len).sum())
+    # the pooled calibration figures are those of the folds' calibrated test probabilities, all together
+    frames = pd.concat([read_predictions(path) for path in result.folds])
+    figures = calibration_figures(frames.filter(like="p_").to_numpy(), frames["label"].to_numpy())
+    assert pooled["calibration"] == pytest.approx(figures)
     if protocol == "runs-kfold":  # no run in two subsets of any fold
         for fold in split.test_fold_configs():
             chunks = get_split(prepared, "pro", fold).chunks
