@@ -34,6 +34,7 @@ from surfclass.evaluation.open_set import (
     detection_figures,
     energy_score,
     max_probability,
+    rejection_figures,
     rejection_threshold,
 )
 from surfclass.io import read_json, write_json_atomic
@@ -101,8 +102,7 @@ def held_out_row(config: TrainConfig, prepared: PreparedDataset, held: int) -> d
             "energy": energy_score(logits / temperature),
             "mahalanobis": mahalanobis(penultimate),
         }
-    accepted = scores["known"]["max_probability"] >= threshold
-    correct = probabilities["known"].argmax(axis=1) == test_known.labels
+    known = rejection_figures(probabilities["known"], test_known.labels, threshold)
     return {
         "held_out": classes[held],
         "known_test_windows": len(test_known),
@@ -110,9 +110,9 @@ def held_out_row(config: TrainConfig, prepared: PreparedDataset, held: int) -> d
         "epochs": state.epoch,
         "temperature": temperature,
         "threshold": threshold,
-        "known_accuracy": float(correct.mean()),
-        "known_accepted_accuracy": float(correct[accepted].mean()),
-        "known_rejected": float(1 - accepted.mean()),
+        "known_accuracy": float((probabilities["known"].argmax(axis=1) == test_known.labels).mean()),
+        "known_accepted_accuracy": known["accepted_accuracy"],
+        "known_rejected": known["rejected"],
         "unknown_accepted": float((scores["unknown"]["max_probability"] >= threshold).mean()),
         "known_ece": calibration_figures(probabilities["known"], test_known.labels)["ece"],
         **{score: detection_figures(scores["known"][score], scores["unknown"][score]) for score in SCORES},

@@ -668,6 +668,12 @@ def evaluate_command(
         f"calibration (temperature {calibration['temperature']:.3f}): ECE {calibration['ece']:.4f}, "
         f"NLL {calibration['nll']:.4f}, Brier {calibration['brier']:.4f}"
     )
+    if "rejection" in metrics:
+        rejection = metrics["rejection"]
+        console.print(
+            f"rejection (threshold {rejection['threshold']:.3f}): {rejection['rejected']:.1%} of the windows unknown, "
+            f"accuracy of the others {rejection['accepted_accuracy']:.4f}"
+        )
 
 
 @app.command("fetch")

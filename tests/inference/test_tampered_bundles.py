@@ -110,6 +110,11 @@ CASES: dict[str, tuple[Tamper, str, str]] = {
         "`model.temperature` must be a positive number",
         BUNDLE_FILE,
     ),
+    "rejection threshold 2": (
+        set_key("rejection", {"score": "max_probability", "threshold": 2, "target_false_rejection": 0.05}),
+        "`rejection` must be an object with score 'max_probability' and a `threshold` in \\[0, 1\\]",
+        BUNDLE_FILE,
+    ),
     "temperature text": (
         edit_meta(lambda meta: meta["model"].update(temperature="hot")),
         "`model.temperature` must be a positive number",

@@ -66,13 +66,19 @@ def rejection_report(
         "target_false_rejection": false_rejection,
     }
     for role, values in probabilities.items():
-        accepted = max_probability(values) >= threshold
-        correct = values.argmax(axis=1) == labels[role]
-        report[role] = {
-            "rejected": float(1.0 - accepted.mean()) if len(values) else float("nan"),
-            "accepted_accuracy": float(correct[accepted].mean()) if accepted.any() else float("nan"),
-        }
+        report[role] = {k: v for k, v in rejection_figures(values, labels[role], threshold).items() if k != "threshold"}
     return report
+
+
+def rejection_figures(probabilities: NDArray, labels: NDArray, threshold: float) -> dict[str, float]:
+    """At `threshold`: the share of windows rejected (`unknown`) and the accuracy of the accepted ones."""
+    accepted = max_probability(probabilities) >= threshold
+    correct = probabilities.argmax(axis=1) == labels
+    return {
+        "threshold": threshold,
+        "rejected": float(1.0 - accepted.mean()) if len(probabilities) else float("nan"),
+        "accepted_accuracy": float(correct[accepted].mean()) if accepted.any() else float("nan"),
+    }
 
 
 def detection_figures(known_scores: NDArray, unknown_scores: NDArray) -> dict[str, float]:

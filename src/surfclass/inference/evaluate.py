@@ -11,6 +11,7 @@ from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.evaluation.calibration import calibration_figures
 from surfclass.evaluation.metrics import classification_metrics
+from surfclass.evaluation.open_set import rejection_figures
 from surfclass.inference.bundle import load
 from surfclass.splits import SplitConfig, get_split
 from surfclass.windows import WindowSet
@@ -64,4 +65,9 @@ def evaluate_bundle(
             "temperature": float(meta["model"].get("temperature", 1.0)),
             **calibration_figures(probabilities, windows.labels),
         },
+        **(
+            {"rejection": rejection_figures(probabilities, windows.labels, predictor.threshold)}
+            if predictor.threshold is not None
+            else {}
+        ),
     }
