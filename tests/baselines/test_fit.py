@@ -70,6 +70,9 @@ def test_run_directory_and_metrics_match_the_deep_runs(baseline_run):
     assert set(meta) >= META_KEYS and meta["metrics"] == metrics and "state" in meta["model"]
     assert meta["seq_len"] == {"minirocket": 8, "gbm": 20}[meta["model"]["name"]]  # pro: the CNN length by default
     assert (baseline_run.path / "confusion.png").stat().st_size > 0
+    rejection = metrics["rejection"]  # a baseline rejects like a deep model, with its own probabilities
+    # about 5 % of its validation windows are rejected (few windows and tied probabilities here: not exactly 5 %)
+    assert meta["rejection"]["threshold"] == rejection["threshold"] and 0.01 <= rejection["val"]["rejected"] <= 0.1
     again = train(TrainConfig.from_dict(meta["train_config"]), workdir=baseline_run.path.parents[2], progress=False)
     assert again.status == "complete" and again.metrics == metrics
 

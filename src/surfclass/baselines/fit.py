@@ -20,6 +20,7 @@ from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.evaluation.chunks import assign_chunks, chunk_report, predictions_frame, write_predictions
 from surfclass.evaluation.metrics import classification_metrics
+from surfclass.evaluation.open_set import FALSE_REJECTION, max_probability, rejection_report, rejection_threshold
 from surfclass.evaluation.plots import plot_confusion
 from surfclass.inference.meta import BUNDLE_FILE, FORMAT_VERSION, bundle_meta, library_versions
 from surfclass.inference.predictor import BATCH_SIZE
@@ -48,7 +49,8 @@ def role_metrics(windows: WindowSet, probabilities: np.ndarray, classes: list[st
 
 
 def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None, progress: bool) -> dict[str, Any]:
-    """Fit baseline `config.model` on the training windows, evaluate validation and test once, write the bundle.
+    """Fit baseline `config.model` on the training windows, evaluate validation and test once, choose the rejection
+    threshold on the validation windows (as for deep models; baselines are not temperature-scaled), write the bundle.
 
     Returns the metrics. bundle.json is written last: its presence marks a complete run.
     """
@@ -73,6 +75,9 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
     seconds = time.perf_counter() - started
     probabilities = {role: probabilities_of(model, data.windows[role]) for role in ("val", "test")}
     metrics = {role: role_metrics(data.windows[role], probabilities[role], classes) for role in ("val", "test")}
+    threshold = rejection_threshold(max_probability(probabilities["val"]), FALSE_REJECTION)
+    labels = {role: data.windows[role].labels for role in ("val", "test")}
+    metrics["rejection"] = rejection_report(threshold, probabilities, labels, FALSE_REJECTION)
     metrics["training"] = {
         **model.summary(),
         "best_val_loss": metrics["val"]["loss"],
