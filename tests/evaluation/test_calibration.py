@@ -55,7 +55,7 @@ def test_figures_match_slow_references():
     figures = calibration_figures(probabilities, labels)
     assert figures["ece"] == pytest.approx(slow_ece(probabilities, labels), abs=1e-12)
     assert figures["nll"] == pytest.approx(log_loss(labels, probabilities, labels=range(4)), rel=1e-9)
-    brier = np.mean([sum((p[c] - (c == y)) ** 2 for c in range(4)) for p, y in zip(probabilities, labels)])
+    brier = np.mean([sum((p[c] - (c == y)) ** 2 for c in range(4)) for p, y in zip(probabilities, labels, strict=True)])
     assert figures["brier"] == pytest.approx(brier, rel=1e-12)
 
 

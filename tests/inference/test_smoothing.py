@@ -19,7 +19,7 @@ def slow_ema(probabilities, tau, step):
     out, state = [], None
     for p in probabilities:
         weight = 1 - math.exp(-step / tau)
-        state = list(p) if state is None else [weight * a + (1 - weight) * b for a, b in zip(p, state)]
+        state = list(p) if state is None else [weight * a + (1 - weight) * b for a, b in zip(p, state, strict=True)]
         out.append(state)
     return np.array(out)
 
@@ -34,7 +34,7 @@ def slow_hmm(probabilities, rate, step):
                 sum(belief[i] * (stay if i == j else (1 - stay) / (classes - 1)) for i in range(classes))
                 for j in range(classes)
             ]
-        joint = [b * max(q, 1e-12) for b, q in zip(belief, p)]
+        joint = [b * max(q, 1e-12) for b, q in zip(belief, p, strict=True)]
         belief = [v / sum(joint) for v in joint]
         out.append(belief)
     return np.array(out)
