@@ -22,7 +22,7 @@ from torch import nn
 
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
-from surfclass.evaluation.calibration import calibration_report, fit_temperature
+from surfclass.evaluation.calibration import calibration_report, fit_temperature, negative_log_likelihood
 from surfclass.evaluation.chunks import assign_chunks, chunk_report, predictions_frame, write_predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.open_set import FALSE_REJECTION, max_probability, rejection_report, rejection_threshold
@@ -360,16 +360,10 @@ def pooled_metrics(
     parts: list[tuple[nn.Module, Windows]], classes: list[str], batch_size: int, device: torch.device
 ) -> dict[str, Any]:
     """Metrics of the predictions of several models, each on its own windows, pooled into one set."""
-    losses, labels, predictions = [], [], []
-    for model, windows in parts:
-        loss, predicted = run_epoch(model, windows, batch_size, device)
-        losses.append(loss * len(windows))
-        labels.append(windows.labels)
-        predictions.append(predicted)
-    labels_all = np.concatenate(labels)
+    logits, labels = pooled_logits(parts, batch_size, device)
     return {
-        "loss": sum(losses) / max(len(labels_all), 1),
-        **classification_metrics(labels_all, np.concatenate(predictions), classes),
+        "loss": negative_log_likelihood(logits, labels),
+        **classification_metrics(labels, logits.argmax(axis=1), classes),
     }
 
 
