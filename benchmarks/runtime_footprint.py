@@ -1,11 +1,12 @@
 """Import time, load time and peak memory of the two ways to run a bundle, each in a fresh process.
 
-    python benchmarks/runtime_footprint.py RUN_DIR [--repeats 3]
+    python benchmarks/runtime_footprint.py RUN_DIR [--repeats 3] [--runtime-python VENV/bin/python]
 
 `onnx`: `surfclass.inference.onnx.load_onnx` on the bundle's exported `model.onnx` (exported first if
 missing), the robot-side path that imports no PyTorch; `pytorch`: `surfclass.load`. Each figure is the
 median over `--repeats` fresh processes; peak RSS is the process's high-water mark (VmHWM, Linux; ru_maxrss would carry
-the parent's over `exec`).
+the parent's over `exec`). `--runtime-python` runs the `onnx` probe with another interpreter, e.g. that of a
+virtual environment holding only `pip install 'surfclass[runtime]'`.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("bundle", type=Path)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--runtime-python", default=sys.executable, help="the interpreter of the onnx probe")
     args = parser.parse_args()
     onnx_file = args.bundle / "model.onnx"
     if not onnx_file.is_file():
@@ -48,13 +50,14 @@ def main() -> None:
 
         export_onnx(args.bundle)
     targets = {"onnx": str(onnx_file), "pytorch": str(args.bundle)}
+    interpreters = {"onnx": args.runtime_python, "pytorch": sys.executable}
     print("| path | import s | load s | peak RSS MB | PyTorch imported |")
     print("|---|---|---|---|---|")
     for path, target in targets.items():
         runs = [
             json.loads(
                 subprocess.run(
-                    [sys.executable, "-c", PROBE, path, target], check=True, capture_output=True, text=True
+                    [interpreters[path], "-c", PROBE, path, target], check=True, capture_output=True, text=True
                 ).stdout
             )
             for _ in range(args.repeats)

@@ -5,7 +5,7 @@
   <version>0.1.0</version>
   <description>
     Live surface classification for wheeled robots from an IMU and the wheel joint states, with a surfclass
-    bundle run by onnxruntime. The surfclass Python package (pip install "surfclass[onnx]") must be installed
+    bundle run by onnxruntime. The surfclass Python package (pip install "surfclass[runtime]") must be installed
     in the Python that runs ROS 2.
   </description>
   <maintainer email="surfclass@example.com">surfclass maintainers</maintainer>

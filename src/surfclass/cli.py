@@ -89,6 +89,10 @@ def debugging() -> bool:
     return verbose or os.environ.get(DEBUG_ENV, "") not in ("", "0")
 
 
+#: the modules of the `train` extra: a command that imports one of them needs it installed
+TRAINING_MODULES = {"torch", "safetensors", "scipy", "sklearn", "matplotlib", "optuna"}
+
+
 def report_error(exc: BaseException, as_json: bool = False) -> int:
     """Print an error on stderr as one line (with its traceback under --verbose or SURFCLASS_DEBUG=1); its exit code.
 
@@ -102,6 +106,14 @@ def report_error(exc: BaseException, as_json: bool = False) -> int:
         message, code = "interrupted", 130
     elif isinstance(exc, SurfclassError):
         message, code = str(exc), 2
+    elif isinstance(exc, ModuleNotFoundError) and (exc.name or "").split(".")[0] in TRAINING_MODULES:
+        message, code = (
+            (
+                f"this needs the training toolkit, which is not installed (no module {exc.name!r}): "
+                "pip install torch==2.13.0 'surfclass[train]' (an exported model.onnx runs without it)"
+            ),
+            2,
+        )
     else:
         message, code = f"{type(exc).__name__}" + (f": {exc}" if str(exc) else ""), 1
     print(message if code == 130 else f"error: {message}", file=sys.stderr)
@@ -710,7 +722,7 @@ def fetch_command(
 @app.command("predict")
 @reports_errors
 def predict_command(
-    bundle: Annotated[Path, typer.Argument(help="A bundle (run directory).")],
+    bundle: Annotated[Path, typer.Argument(help="A bundle (run directory), or its exported model.onnx.")],
     input_file: Annotated[
         Path, typer.Option("--input", help="CSV of raw channels of the bundle's clock stream (the IMU of an imu view).")
     ],
@@ -737,10 +749,16 @@ def predict_command(
 ) -> None:
     """Classify the windows of raw-channel CSV files: row and time of each window's last row, label, score and
     probabilities."""
-    from surfclass.inference import load
     from surfclass.inference.predictor import read_csv_input, write_csv_atomic
 
-    predictor = load(bundle)
+    if bundle.suffix == ".onnx":
+        from surfclass.inference.onnx import load_onnx
+
+        predictor = load_onnx(bundle)
+    else:
+        from surfclass.inference import load
+
+        predictor = load(bundle)
     predictor.check_rates = not any_rate
     if threshold is not None:
         if not (reject and 0.0 <= threshold <= 1.0):

@@ -78,7 +78,7 @@ def test_missing_onnx_packages_name_the_extra(monkeypatch, imu_bundle):
     monkeypatch.setattr(onnx_module.importlib, "import_module", missing)
     with pytest.raises(ConfigError, match=r"ONNX export needs the onnx package: pip install 'surfclass\[onnx\]'"):
         export_onnx(imu_bundle)
-    with pytest.raises(ConfigError, match=r"needs the onnxruntime package: pip install 'surfclass\[onnx\]'"):
+    with pytest.raises(ConfigError, match=r"needs the onnxruntime package: pip install 'surfclass\[runtime\]'"):
         onnx_module.OnnxPredictor(b"")
 
 

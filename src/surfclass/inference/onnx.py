@@ -1,4 +1,5 @@
-"""ONNX export of a bundle and a predictor that runs it with onnxruntime (`pip install 'surfclass[onnx]'`).
+"""ONNX export of a bundle (`pip install 'surfclass[train,onnx]'`) and a predictor that runs it with onnxruntime
+(`pip install 'surfclass[runtime]'`, no PyTorch).
 
 The exported graph maps unscaled feature windows `windows` (batch, seq_len, features), float32,
 with a dynamic batch axis, to `logits` and `probabilities` (batch, classes): the bundle's scaler,
@@ -41,7 +42,8 @@ INPUT = "windows"
 OUTPUTS = ("logits", "probabilities")
 META_KEY = "surfclass.bundle"
 WEIGHTS_KEY = "surfclass.weights_sha256"
-INSTALL_HINT = "pip install 'surfclass[onnx]'"
+#: the extra that installs each optional module of this file
+EXTRAS = {"onnx": "onnx", "onnxruntime": "runtime"}
 
 
 def require(module: str, purpose: str) -> ModuleType:
@@ -49,7 +51,7 @@ def require(module: str, purpose: str) -> ModuleType:
     try:
         return importlib.import_module(module)
     except ImportError:
-        raise ConfigError(f"{purpose} needs the {module} package: {INSTALL_HINT}") from None
+        raise ConfigError(f"{purpose} needs the {module} package: pip install 'surfclass[{EXTRAS[module]}]'") from None
 
 
 def exported_model(predictor: Predictor) -> nn.Module:

@@ -126,8 +126,8 @@ class BasePredictor:
         if reject:
             if self.threshold is None:
                 raise ConfigError(
-                    f"{self.path or 'this bundle'} has no rejection threshold (a baseline, or trained by an older "
-                    "surfclass); set predictor.threshold or predict without rejection"
+                    f"{self.path or 'this bundle'} has no rejection threshold (trained by an older surfclass): give "
+                    "one (predictor.threshold, --threshold) or predict without rejection"
                 )
             labels[probabilities.max(axis=1) < self.threshold] = UNKNOWN
         return labels
