@@ -24,6 +24,7 @@ from surfclass.errors import ConfigError, SurfclassError
 from surfclass.io import read_mapping
 from surfclass.models import BASELINES
 from surfclass.paths import resolve_workdir
+from surfclass.progress import STDERR
 from surfclass.splits import PROTOCOLS, SplitConfig, get_split, split_path
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="Surface classification from energy signals.")
@@ -75,6 +76,9 @@ def global_options(
     verbose_option: Annotated[
         bool, typer.Option("--verbose", help=f"On an error, print its traceback too (as {DEBUG_ENV}=1 does).")
     ] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", help="No progress bars or notices on stderr (results and errors still).")
+    ] = False,
     version: Annotated[
         bool,
         typer.Option("--version", is_eager=True, callback=print_version, help="Print the version and exit."),
@@ -83,6 +87,7 @@ def global_options(
     """Surface classification from energy signals."""
     global verbose
     verbose = verbose_option
+    STDERR.quiet = quiet
 
 
 def debugging() -> bool:
@@ -507,7 +512,6 @@ def split_list(text: str | None) -> tuple[str, ...] | None:
 
 def step_printer(total: int) -> Callable[[str, dict[str, Any]], None]:
     """Prints one line per finished reproduction step: its result and wall time."""
-    from surfclass.progress import STDERR
 
     done = 0
 

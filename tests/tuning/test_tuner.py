@@ -9,9 +9,12 @@ from pathlib import Path
 
 import optuna
 import pytest
+from typer.testing import CliRunner
 
+from surfclass.cli import app
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
+from surfclass.progress import STDERR
 from surfclass.splits import SplitConfig
 from surfclass.tuning import TuneConfig, finished_trial_seconds, tune
 from surfclass.tuning.tuner import (
@@ -262,3 +265,14 @@ def test_progress_prints_a_line_per_finished_trial(workdir, capsys):
     assert all(re.fullmatch(pattern, line) for line in lines)
     tune(config, workdir=workdir, progress=True)
     assert "trial" not in capsys.readouterr().err  # a finished study trains nothing and prints nothing
+
+
+def test_quiet_leaves_only_the_result(workdir, monkeypatch, tmp_path):
+    monkeypatch.setattr(STDERR, "quiet", False)  # restored after the test: --quiet sets it for the process
+    args = ["tune", "borealtc", "--model", "cnn", "--features", "set_3", "--chunk-seconds", "5", "--trials", "2"]
+    args += ["--epochs", "2", "--workdir", str(workdir)]
+    quiet = CliRunner().invoke(app, ["--quiet", *args, "--storage", f"sqlite:///{tmp_path / 'quiet.db'}"])
+    assert quiet.exit_code == 0, quiet.output
+    assert quiet.stderr == "" and "best parameters written" in quiet.stdout
+    loud = CliRunner().invoke(app, [*args, "--storage", f"sqlite:///{tmp_path / 'loud.db'}"])  # a new study
+    assert loud.exit_code == 0 and re.search(r"^trial 1 .*\(2/2 finished", loud.stderr, re.MULTILINE), loud.stderr

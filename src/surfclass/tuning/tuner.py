@@ -22,7 +22,6 @@ import json
 import multiprocessing
 import os
 import socket
-import sys
 import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -40,6 +39,7 @@ from surfclass.io import write_json_atomic
 from surfclass.locks import exclusive
 from surfclass.models import canonical_name, create_model, default_params, sample_params, search_space
 from surfclass.paths import resolve_workdir
+from surfclass.progress import STDERR
 from surfclass.splits import SplitConfig
 from surfclass.training.config import TrainConfig, check_grad_clip
 from surfclass.training.data import scaled_data
@@ -373,7 +373,8 @@ def trial_reporter(config: TuneConfig, worker: int) -> Callable[[optuna.Study, o
         complete = [t for t in finished if t.state == optuna.trial.TrialState.COMPLETE]
         best = f"; best {min(t.value for t in complete):.4f}" if complete else ""
         who = f"worker {worker}: " if worker else ""
-        print(f"{who}trial {trial.number} {state} ({len(finished)}/{config.trials} finished{best})", file=sys.stderr)
+        line = f"{who}trial {trial.number} {state} ({len(finished)}/{config.trials} finished{best})"
+        STDERR.print(line, markup=False, highlight=False, soft_wrap=True)
 
     return report
 
