@@ -10,7 +10,9 @@ validation and test run as a robot would: a window every `--hop` rows, in time o
 `--filters` (`surfclass.inference.smoothing`). The filter is chosen by its accuracy over the validation runs;
 the test runs report all of them. Surface changes: for every test run, the next test run of another surface is
 appended to it (their feature rows back to back) and the delay is the time from the first row of the second run
-to the first estimate that names its surface (and the share of the second run's estimates that do).
+to the first estimate that names its surface (and the share of the second run's estimates that do). With
+`--mixed MIXED/pro_00.csv` and a motors-only set (BorealTC `pro` view), the one BorealTC run that changes
+surface is replayed too: its `terrain` column labels some rows, which give its accuracy and change delays.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import torch
 
 import surfclass
@@ -103,6 +106,38 @@ def change_delays(predictor, values, runs, filters, hop) -> dict[str, dict[str, 
     return out
 
 
+def mixed_run(predictor, path: Path, filters: list[str]) -> dict[str, Any]:
+    """The BorealTC MIXED run (motors only; its `terrain` column labels some rows): per filter, the accuracy of
+    the windows whose last row is labelled, and the delay to name each labelled stretch whose surface differs
+    from the previous labelled stretch (from its first row; never named within the stretch: not counted)."""
+    frame = pd.read_csv(path)
+    terrain = frame.pop("terrain").fillna("").str.lower().to_numpy()
+    table = predictor.predict_table(frame, hop=1)
+    rows, times = table["row"].to_numpy(), table["time"].to_numpy()
+    truth = terrain[rows]
+    probabilities = table.filter(like="p_").to_numpy()
+    stretches = [(k, t) for k, t in enumerate(terrain) if t and (k == 0 or terrain[k - 1] != t)]
+    pairs = zip(stretches[1:], stretches[:-1], strict=True)
+    changes = [(k, label) for (k, label), (_, before) in pairs if label != before]
+    out: dict[str, Any] = {"labelled_windows": int((truth != "").sum()), "changes": len(changes)}
+    classes = np.asarray(predictor.classes)
+    for spec in filters:
+        named = classes[filtered(predictor, probabilities, spec, 1).argmax(axis=1)]
+        delays = []
+        for start, label in changes:
+            other = np.flatnonzero(terrain[start:] != label)
+            stop = start + (other[0] if len(other) else len(terrain) - start)
+            hits = np.flatnonzero((rows >= start) & (rows < stop) & (named == label))
+            if len(hits):
+                delays.append(float(times[hits[0]] - frame["time"].to_numpy()[start]))
+        out[spec] = {
+            "accuracy": float((named[truth != ""] == truth[truth != ""]).mean()),
+            "median_delay_s": float(np.median(delays)) if delays else float("nan"),
+            "named_changes": len(delays),
+        }
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workdir", type=Path, required=True)
@@ -112,6 +147,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--hop", type=int, default=10)
     parser.add_argument("--filters", default=FILTERS)
+    parser.add_argument("--mixed", type=Path, help="BorealTC MIXED/pro_00.csv (motors-only bundles: a pro-view set)")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -145,6 +181,7 @@ def main() -> None:
         "chosen_on_val": chosen,
         "test_accuracy": accuracy_by_filter(predictor, values, test_runs, filters, args.hop),
         "changes": change_delays(predictor, values, test_runs, filters, args.hop),
+        **({"mixed": mixed_run(predictor, args.mixed, filters)} if args.mixed else {}),
         "cpu_s": time.process_time() - cpu,
     }
     write_json_atomic(args.out, result)
@@ -157,6 +194,13 @@ def main() -> None:
             f"| {spec} | {val[spec]:.4f} | {result['test_accuracy'][spec]:.4f} | {change['median_delay_s']:.2f} | "
             f"{change['p90_delay_s']:.2f} | {change['never_named']:.2f} | {change['named_share']:.3f} |"
         )
+    if args.mixed:
+        mixed = result["mixed"]
+        print(f"MIXED run: {mixed['labelled_windows']} labelled windows, {mixed['changes']} changes of surface")
+        for spec in filters:
+            m = mixed[spec]
+            delay = f"median delay {m['median_delay_s']:.2f} s ({m['named_changes']} named)"
+            print(f"  {spec}: accuracy {m['accuracy']:.4f}, {delay}")
 
 
 if __name__ == "__main__":
