@@ -33,7 +33,6 @@ from surfclass.io import read_json, write_json_atomic, write_text_atomic
 from surfclass.locks import LOCK_FILE, exclusive
 from surfclass.models import baseline_function, create_model, is_baseline
 from surfclass.models.ensemble import Ensemble
-from surfclass.models.temperature import with_temperature
 from surfclass.paths import resolve_workdir
 from surfclass.progress import STDERR
 from surfclass.training.checkpoint import (
@@ -312,8 +311,7 @@ def finish_run(
     metrics["calibration"] = calibration_report(
         temperature, {"val": val_logits, "test": test_logits}, {"val": val_labels, "test": test.labels}, fitted_on
     )
-    calibrated = with_temperature(model, temperature)
-    probabilities = predict_probabilities(calibrated, test, config.batch_size, device)
+    probabilities = softmax(test_logits / temperature, axis=1).astype(np.float32)  # what the bundle predicts
     val_probabilities = softmax(val_logits / temperature, axis=1)
     threshold = rejection_threshold(max_probability(val_probabilities), FALSE_REJECTION)
     metrics["rejection"] = rejection_report(
@@ -333,11 +331,6 @@ def finish_run(
     save_bundle(run_dir, model.cpu(), meta)
     clear_checkpoint(run_dir)
     return RunResult(run_dir, status, metrics)
-
-
-def predict_probabilities(model: nn.Module, windows: Windows, batch_size: int, device: torch.device) -> np.ndarray:
-    """Class probabilities (windows, classes) of `windows`, in window order."""
-    return torch.softmax(torch.from_numpy(predict_logits(model, windows, batch_size, device)), dim=-1).numpy()
 
 
 def pooled_logits(
