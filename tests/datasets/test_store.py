@@ -59,7 +59,12 @@ def test_feature_views_and_info_agree_with_the_manifest(work: Path) -> None:
 def test_open_says_what_to_do(work: Path, tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"dataset 'kedzierski-4w' is not prepared in .*; run `surfclass prepare"):
         PreparedDataset.open("kedzierski-4w", work)
-    with pytest.raises(ConfigError, match="a spec dataset is known once prepared"):
+    with pytest.raises(ConfigError, match="or pass --workdir \\(or set \\$SURFCLASS_WORKDIR\\) to the work directory"):
+        PreparedDataset.open("kedzierski-4w", work)
+    with pytest.raises(
+        ConfigError,
+        match=r"a spec dataset is known once prepared .* none named 'no-such-robot' is prepared in .*--workdir",
+    ):
         PreparedDataset.open("no-such-robot", work)
     with pytest.raises(ConfigError, match=f"holds no prepared dataset \\(no {MANIFEST}\\)"):
         PreparedDataset(tmp_path)

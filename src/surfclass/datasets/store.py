@@ -260,11 +260,17 @@ class PreparedDataset:
     def open(cls, name: str, workdir: str | Path | None = None) -> PreparedDataset:
         path = prepared_dir(resolve_workdir(workdir), name)
         if not (path / MANIFEST).is_file():
+            elsewhere = "or pass --workdir (or set $SURFCLASS_WORKDIR) to the work directory that holds it"
             try:
                 get_dataset(name)  # an unknown name gets the registry's error
             except ConfigError as exc:
-                raise ConfigError(f"{exc}; a spec dataset is known once prepared (prepare --spec)") from None
-            raise ConfigError(f"dataset {name!r} is not prepared in {path.parent}; run `surfclass prepare {name}`")
+                raise ConfigError(
+                    f"{exc}; a spec dataset is known once prepared (prepare --spec), and none named {name!r} is "
+                    f"prepared in {path.parent}: prepare it, {elsewhere}"
+                ) from None
+            raise ConfigError(
+                f"dataset {name!r} is not prepared in {path.parent}; run `surfclass prepare {name}`, {elsewhere}"
+            )
         return cls(path)
 
     @property
