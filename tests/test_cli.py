@@ -8,6 +8,7 @@ import pytest
 from typer.testing import CliRunner
 
 from surfclass.cli import app
+from surfclass.errors import ConfigError
 from tests.datasets.borealtc_fixtures import write_borealtc_fixture
 
 runner = CliRunner()
@@ -129,3 +130,15 @@ def test_split_reports_chunks_too_short_for_the_window(tmp_path):
     assert "hold no window of 20 rows" in text.stdout
     folds = json.loads(run(*args, "--protocol", "kfold", "--folds", "3", "--fold", "2", "--json").stdout)
     assert folds["config"]["folds"] == 3 and folds["config"]["fold"] == 2
+
+
+def test_list_options_take_repeats_and_comma_lists_alike():
+    from surfclass.cli import int_list, split_list
+
+    assert split_list(["set_1,set_2", "set_4", " set_5 , "]) == ("set_1", "set_2", "set_4", "set_5")
+    assert split_list(None) is None and split_list([","]) is None
+    assert int_list("--members", ["1,3", "8"]) == (1, 3, 8)
+    with pytest.raises(ConfigError, match=r"--members takes integers >= 1 \(repeated or comma-separated\), got '0'"):
+        int_list("--members", ["2,0"])
+    bad = CliRunner().invoke(app, ["bench", "train", "--batch-size", "16,big"])
+    assert bad.exit_code == 2 and "--batch-size takes integers >= 1" in bad.stderr

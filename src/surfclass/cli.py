@@ -506,8 +506,19 @@ def tune_command(
     console.print(f"best parameters written to {result.best_path} (use with `surfclass train --params`)")
 
 
-def split_list(text: str | None) -> tuple[str, ...] | None:
-    return tuple(part.strip() for part in text.split(",") if part.strip()) if text else None
+def split_list(values: list[str] | None) -> tuple[str, ...] | None:
+    """The items of a list option given as repeats, comma lists or both (`--sets set_1,set_2 --sets set_4`)."""
+    items = tuple(part.strip() for value in values or () for part in value.split(",") if part.strip())
+    return items or None
+
+
+def int_list(option: str, values: list[str] | None) -> tuple[int, ...] | None:
+    """`split_list` of an option whose items are integers >= 1; a ConfigError names a bad one."""
+    items = split_list(values)
+    for item in items or ():
+        if not (item.isdigit() and int(item) >= 1):
+            raise ConfigError(f"{option} takes integers >= 1 (repeated or comma-separated), got {item!r}")
+    return tuple(int(item) for item in items) if items else None
 
 
 def step_printer(total: int) -> Callable[[str, dict[str, Any]], None]:
@@ -547,13 +558,14 @@ def reproduce_command(
         typer.Option(help="Deep models tune and train with gradients clipped to this L2 norm (default: the budget's)."),
     ] = None,
     protocol: Annotated[
-        str, typer.Option(help=f"Comma-separated protocols: {', '.join(PROTOCOLS)} (kfold ones tune every fold).")
-    ] = "paper",
+        list[str] | None,
+        typer.Option(help=f"Protocols (default paper): {', '.join(PROTOCOLS)} (kfold ones tune every fold)."),
+    ] = None,
     folds: FoldsOption = 5,
     seeds: Annotated[int, typer.Option(help="Training seeds per cell (mean ± std).")] = 1,
-    models: Annotated[str | None, typer.Option(help="Comma-separated models (default: the four deep ones).")] = None,
+    models: Annotated[list[str] | None, typer.Option(help="Models (default: the four deep ones).")] = None,
     baselines: Annotated[bool, typer.Option(help="Add the classical baselines (gbm, minirocket) as columns.")] = False,
-    sets: Annotated[str | None, typer.Option(help="Comma-separated feature sets (default: the paper's rows).")] = None,
+    sets: Annotated[list[str] | None, typer.Option(help="Feature sets (default: the paper's rows).")] = None,
     results: Annotated[Path, typer.Option(help="Folder of the tables and plots.")] = Path("results"),
     chunk_seconds: ChunkSecondsOption = 10.0,
     split_seed: SplitSeedOption = 69,
@@ -585,7 +597,7 @@ def reproduce_command(
     config = ReproduceConfig(
         dataset=dataset,
         budget=chosen_budget,
-        protocols=split_list(protocol) or (),
+        protocols=split_list(protocol) or ("paper",),
         seeds=seeds,
         models=(split_list(models) or DEEP_MODELS) + (BASELINES if baselines else ()),
         feature_sets=split_list(sets),
@@ -926,16 +938,16 @@ def bench_windows_command(
 @reports_errors
 def bench_train_command(
     dataset: str = "borealtc",
-    models: Annotated[list[str] | None, typer.Option("--model", help="Models to time (repeatable).")] = None,
-    batch_size: Annotated[list[int] | None, typer.Option(help="Batch sizes (repeatable).")] = None,
+    models: Annotated[list[str] | None, typer.Option("--model", help="Models to time.")] = None,
+    batch_size: Annotated[list[str] | None, typer.Option(help="Batch sizes.")] = None,
     threads: int = 2,
     seconds: Annotated[float, typer.Option(help="Timed training per model and batch size.")] = 5.0,
     after_minirocket: Annotated[
         bool, typer.Option(help="Time every case again after a MiniRocket fit in the same process.")
     ] = False,
     members: Annotated[
-        list[int] | None,
-        typer.Option(help="Ensemble sizes K: K models one after another against K batched as one (repeatable)."),
+        list[str] | None,
+        typer.Option(help="Ensemble sizes K: K models one after another against K batched as one."),
     ] = None,
     workdir: WorkdirOption = None,
     as_json: JsonOption = False,
@@ -943,12 +955,15 @@ def bench_train_command(
     """Training samples/s per model on BorealTC imu (set_6, L=80) and pro (set_1, L=8) windows."""
     from surfclass.bench.train import bench_members, bench_train
 
-    if members:
+    model_names = list(split_list(models) or ()) or None
+    batch_sizes = int_list("--batch-size", batch_size)
+    sizes = int_list("--members", members)
+    if sizes:
         rows = bench_members(
             PreparedDataset.open(dataset, workdir),
-            tuple(members),
-            models=models,
-            batch_size=(batch_size or [256])[0],
+            sizes,
+            models=model_names,
+            batch_size=(batch_sizes or (256,))[0],
             threads=threads,
             seconds=seconds,
         )
@@ -973,8 +988,8 @@ def bench_train_command(
 
     rows = bench_train(
         PreparedDataset.open(dataset, workdir),
-        models=models,
-        batch_sizes=tuple(batch_size or (256, 1024)),
+        models=model_names,
+        batch_sizes=batch_sizes or (256, 1024),
         threads=threads,
         seconds=seconds,
         after_minirocket=after_minirocket,

@@ -84,9 +84,7 @@ def test_bench_prepare_times_a_fresh_prepare_and_the_unchanged_rerun(source_root
 
 def test_bench_train_members_times_one_by_one_against_batched(workdir):
     args = ["bench", "train", "--workdir", str(workdir), "--threads", "1", "--batch-size", "16", "--seconds", "0.1"]
-    result = runner.invoke(
-        app, [*args, "--model", "cnn", "--model", "rnn", "--members", "1", "--members", "3", "--json"]
-    )
+    result = runner.invoke(app, [*args, "--model", "cnn,rnn", "--members", "1", "--members", "3", "--json"])
     assert result.exit_code == 0, result.output
     rows = json.loads(result.stdout)
     assert [(r["feature_set"], r["model"], r["members"]) for r in rows] == [
