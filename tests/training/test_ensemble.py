@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import torch
 from safetensors.torch import load_file
+from scipy.special import softmax
 
 import surfclass
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
-from surfclass.evaluation.calibration import fit_temperature
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.inference import WEIGHTS_FILE
 from surfclass.models import create_model
@@ -104,11 +104,12 @@ def test_members_never_see_test_and_validation_is_out_of_fold(run, workdir):
     expected = classification_metrics(np.concatenate(labels), np.concatenate(predicted), prepared.classes)
     assert run.metrics["val"]["accuracy"] == pytest.approx(expected["accuracy"], abs=1e-12)
     assert run.metrics["val"]["confusion"] == expected["confusion"]
-    # the temperature is fitted on the same out-of-fold windows, never on test
+    # an ensemble keeps temperature 1 (its members' out-of-fold temperature would over-soften their average);
+    # its rejection threshold comes from the same out-of-fold windows, never from test
     calibration = run.metrics["calibration"]
-    fitted = fit_temperature(np.concatenate(logits), np.concatenate(labels))
-    assert calibration["temperature"] == pytest.approx(fitted, rel=1e-6)
-    assert calibration["fitted_on"] == "out-of-fold validation windows"
+    assert calibration["temperature"] == 1.0 and calibration["fitted_on"].startswith("none (an ensemble")
+    scores = softmax(np.concatenate(logits), axis=1).max(axis=1)
+    assert run.metrics["rejection"]["threshold"] == pytest.approx(np.quantile(scores, 0.05), rel=1e-5)
 
 
 def test_bundle_averages_the_members_probabilities(run, workdir):
@@ -127,10 +128,8 @@ def test_bundle_averages_the_members_probabilities(run, workdir):
     scaled = (x_raw - predictor.mean) / predictor.scale
     with torch.no_grad():  # the slow reference: each member's softmax, their mean, then the temperature
         each = [torch.softmax(m(torch.from_numpy(scaled)), dim=-1).numpy() for m in predictor.model.members]
-    temperature = meta["model"]["temperature"]
-    assert temperature == run.metrics["calibration"]["temperature"] != 1.0
-    calibrated = torch.softmax(torch.log(torch.from_numpy(np.mean(each, axis=0))) / temperature, dim=-1).numpy()
-    np.testing.assert_allclose(probabilities, calibrated, atol=1e-6)
+    assert meta["model"]["temperature"] == 1.0
+    np.testing.assert_allclose(probabilities, np.mean(each, axis=0), atol=1e-6)
     accuracy = (probabilities.argmax(axis=1) == test.labels).mean()
     assert run.metrics["test"]["accuracy"] == pytest.approx(accuracy, abs=1e-12)
     assert run.metrics["test"]["windows"] == len(test)
