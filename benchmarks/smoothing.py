@@ -30,7 +30,6 @@ import torch
 
 import surfclass
 from surfclass.datasets.store import PreparedDataset
-from surfclass.inference.smoothing import make_smoother, smooth_sequence
 from surfclass.io import read_json, write_json_atomic
 from surfclass.reproduce.runner import table_cell_config
 from surfclass.splits import get_split
@@ -57,9 +56,7 @@ def run_probabilities(predictor, values: np.ndarray, hop: int) -> np.ndarray:
 
 def filtered(predictor, probabilities: np.ndarray, spec: str, hop: int) -> np.ndarray:
     """The probabilities of one run's consecutive windows through the filter `spec` (`none`: unchanged)."""
-    if spec == "none":
-        return probabilities
-    return smooth_sequence(probabilities, make_smoother(spec, hop / predictor.rate, len(predictor.classes)))
+    return predictor.smoothed(probabilities, hop, None if spec == "none" else spec)
 
 
 def accuracy_by_filter(predictor, values, runs, filters, hop) -> dict[str, float]:

@@ -61,8 +61,6 @@ class Predictor(BasePredictor):
     def __init__(self, model: torch.nn.Module, meta: dict[str, Any], path: Path | None = None) -> None:
         super().__init__(meta, path)
         self.model = model.eval()
-        #: bundle.json's calibration temperature (1 for bundles written before calibration)
-        self.temperature = float(meta["model"].get("temperature", 1.0))
         #: the model with its logits divided by the temperature: what every runtime runs
         self.calibrated_model = with_temperature(self.model, self.temperature)
         # the training scaler's statistics per feature column (as float32, the model's input type)

@@ -62,7 +62,7 @@ def evaluate_bundle(
         "train_seed": meta["train_config"]["seed"],
         **classification_metrics(windows.labels, probabilities.argmax(axis=1), predictor.classes),
         "calibration": {
-            "temperature": float(meta["model"].get("temperature", 1.0)),
+            "temperature": predictor.temperature,
             **calibration_figures(probabilities, windows.labels),
         },
         **(

@@ -50,6 +50,9 @@ class BasePredictor:
         #: windows whose top class probability is below this are `unknown` when rejecting (bundle.json's
         #: `rejection.threshold`, chosen on validation windows; None for bundles without one); may be changed
         self.threshold: float | None = meta.get("rejection", {}).get("threshold")
+        #: bundle.json's calibration temperature, which the model's logits are divided by (1: none; baselines and
+        #: ensembles keep 1, bundles written before calibration have none)
+        self.temperature = float(meta["model"].get("temperature", 1.0))
 
     def __repr__(self) -> str:
         model = self.meta["model"]
@@ -124,13 +127,17 @@ class BasePredictor:
         below `threshold`."""
         labels = np.asarray(self.classes, dtype=object)[probabilities.argmax(axis=1)]
         if reject:
-            if self.threshold is None:
-                raise ConfigError(
-                    f"{self.path or 'this bundle'} has no rejection threshold (trained by an older surfclass): give "
-                    "one (predictor.threshold, --threshold) or predict without rejection"
-                )
-            labels[probabilities.max(axis=1) < self.threshold] = UNKNOWN
+            labels[probabilities.max(axis=1) < self.rejection_threshold()] = UNKNOWN
         return labels
+
+    def rejection_threshold(self) -> float:
+        """`threshold`, or a ConfigError when there is none to reject with."""
+        if self.threshold is None:
+            raise ConfigError(
+                f"{self.path or 'this bundle'} has no rejection threshold (trained by an older surfclass): give "
+                "one (predictor.threshold, --threshold) or predict without rejection"
+            )
+        return self.threshold
 
     # --- raw channels -------------------------------------------------------------------------------------------
 

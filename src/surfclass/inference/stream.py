@@ -115,7 +115,8 @@ class StreamingPredictor:
         self.hop = int(hop)
         self.delay = float(delay)
         self.reject = reject
-        predictor.labels(np.ones((1, len(predictor.classes))), reject)  # no threshold to reject with: refused now
+        if reject:
+            predictor.rejection_threshold()  # refused now when there is none
         self.smoother = make_smoother(smoothing, self.hop / predictor.rate, len(predictor.classes))
         self._length = predictor.seq_len
         self._ring = np.zeros((2 * self._length, len(plan.features)), dtype=np.float32)

@@ -42,8 +42,7 @@ from surfclass.training.checkpoint import (
 )
 from surfclass.training.config import TrainConfig
 from surfclass.training.data import ScaledData, WindowData, scaled_data, window_data
-from surfclass.training.fit import FitState, Fitter, fit, pick_device, predict_logits, run_epoch
-from surfclass.windows import Windows
+from surfclass.training.fit import FitState, Fitter, fit, pick_device, predict_logits
 
 CONFIG_FILE = "config.json"
 
@@ -130,7 +129,13 @@ def train_locked(
     model = new_model(config, prepared, data)
     started = time.perf_counter()
     state = fit_model(config, model, data, run_dir, checkpoints[0], device, progress, on_epoch)
-    metrics = evaluate_windows(model, data, prepared.classes, config.batch_size, device)
+    val_logits = predict_logits(model, data.windows["val"], config.batch_size, device)
+    test_logits = predict_logits(model, data.windows["test"], config.batch_size, device)
+    val_labels = data.windows["val"].labels
+    metrics = {
+        "val": logit_metrics(val_logits, val_labels, prepared.classes),
+        "test": logit_metrics(test_logits, data.windows["test"].labels, prepared.classes),
+    }
     metrics["training"] = {
         **training_summary(config, state, data, model),
         "seconds_this_session": time.perf_counter() - started,
@@ -138,8 +143,9 @@ def train_locked(
     title = f"{config.dataset} {config.features} {config.model} ({config.split.protocol} protocol)"
     plot_curves(state.history, run_dir / "curves.png", title)
     status = "resumed" if checkpoints[0] else "trained"
-    held_out = [(model, data.windows["val"])]
-    return finish_run(config, prepared, data, model, held_out, metrics, run_dir, title, status, device)
+    return finish_run(
+        config, prepared, data, model, (val_logits, val_labels), test_logits, metrics, run_dir, title, status
+    )
 
 
 def member_dir(run_dir: Path, fold: int) -> Path:
@@ -261,10 +267,15 @@ def train_ensemble(
         summaries.append({"fold": fold, "seed": member.seed, **training_summary(member, state, data, model)})
     ensemble = Ensemble(members)
     data = config_window_data(config, prepared, scaled)  # the test windows, the same for every member
-    out_of_fold = [(m, d.windows["val"]) for m, d in zip(members, member_data, strict=True)]
+    out_of_fold = [
+        predict_logits(m, d.windows["val"], config.batch_size, device)
+        for m, d in zip(members, member_data, strict=True)
+    ]
+    val_logits, val_labels = np.concatenate(out_of_fold), np.concatenate([d.windows["val"].labels for d in member_data])
+    test_logits = predict_logits(ensemble, data.windows["test"], config.batch_size, device)
     metrics = {
-        "val": pooled_metrics(out_of_fold, prepared.classes, config.batch_size, device),
-        "test": window_metrics(ensemble, data.windows["test"], prepared.classes, config.batch_size, device),
+        "val": logit_metrics(val_logits, val_labels, prepared.classes),
+        "test": logit_metrics(test_logits, data.windows["test"].labels, prepared.classes),
         "training": {
             "ensemble": config.ensemble,
             "epochs": sum(m["epochs"] for m in summaries),
@@ -278,7 +289,8 @@ def train_ensemble(
     }
     title = f"{config.dataset} {config.features} {config.model} ×{config.ensemble} ({config.split.protocol} protocol)"
     status = "resumed" if any(checkpoints) else "trained"
-    result = finish_run(config, prepared, data, ensemble, out_of_fold, metrics, run_dir, title, status, device)
+    val = (val_logits, val_labels)
+    result = finish_run(config, prepared, data, ensemble, val, test_logits, metrics, run_dir, title, status)
     for fold in range(config.ensemble):
         clear_checkpoint(member_dir(run_dir, fold))
     return result
@@ -289,25 +301,24 @@ def finish_run(
     prepared: PreparedDataset,
     data: WindowData,
     model: nn.Module,
-    held_out: list[tuple[nn.Module, Windows]],
+    val: tuple[np.ndarray, np.ndarray],
+    test_logits: np.ndarray,
     metrics: dict[str, Any],
     run_dir: Path,
     title: str,
     status: str,
-    device: torch.device,
 ) -> RunResult:
     """Calibrate, choose the rejection threshold, then write the test predictions, the confusion and reliability
     plots, metrics.json and the bundle (last: it marks the run complete).
 
     The temperature and the threshold (which rejects `FALSE_REJECTION` of the calibrated windows) are fitted on
-    the `held_out` windows, each predicted by a model that did not train on it (the validation windows; an
-    ensemble's out-of-fold ones, for its threshold only: an ensemble keeps temperature 1); the test windows only
-    report their effect.
+    the `val` logits and labels, each window predicted by a model that did not train on it (the validation
+    windows; an ensemble's out-of-fold ones, for its threshold only: an ensemble keeps temperature 1); the test
+    logits only report their effect.
     """
     test = data.windows["test"]
-    val_logits, val_labels = pooled_logits(held_out, config.batch_size, device)
-    test_logits = predict_logits(model, test, config.batch_size, device)
-    ensemble = len(held_out) > 1
+    val_logits, val_labels = val
+    ensemble = config.ensemble > 1
     # an ensemble has no held-out predictions of its own: a temperature fitted on its members' out-of-fold
     # logits over-softens their average (measured: test ECE .02-.08 -> .08-.16), so it keeps temperature 1
     temperature = 1.0 if ensemble else fit_temperature(val_logits, val_labels)
@@ -337,38 +348,12 @@ def finish_run(
     return RunResult(run_dir, status, metrics)
 
 
-def pooled_logits(
-    parts: list[tuple[nn.Module, Windows]], batch_size: int, device: torch.device
-) -> tuple[np.ndarray, np.ndarray]:
-    """The logits and labels of several models, each on its own windows, in one array each."""
-    logits = [predict_logits(model, windows, batch_size, device) for model, windows in parts]
-    return np.concatenate(logits), np.concatenate([windows.labels for _, windows in parts])
-
-
-def window_metrics(
-    model: nn.Module, windows: Windows, classes: list[str], batch_size: int, device: torch.device
-) -> dict[str, Any]:
-    """Mean cross-entropy and classification metrics of `model` on `windows`."""
-    loss, predictions = run_epoch(model, windows, batch_size, device)
-    return {"loss": loss, **classification_metrics(windows.labels, predictions, classes)}
-
-
-def pooled_metrics(
-    parts: list[tuple[nn.Module, Windows]], classes: list[str], batch_size: int, device: torch.device
-) -> dict[str, Any]:
-    """Metrics of the predictions of several models, each on its own windows, pooled into one set."""
-    logits, labels = pooled_logits(parts, batch_size, device)
+def logit_metrics(logits: np.ndarray, labels: np.ndarray, classes: list[str]) -> dict[str, Any]:
+    """Mean cross-entropy and classification metrics of a model's logits on labelled windows."""
     return {
         "loss": negative_log_likelihood(logits, labels),
         **classification_metrics(labels, logits.argmax(axis=1), classes),
     }
-
-
-def evaluate_windows(
-    model: nn.Module, data: WindowData, classes: list[str], batch_size: int, device: torch.device
-) -> dict[str, Any]:
-    """Validation and (once) test metrics of the kept model."""
-    return {role: window_metrics(model, data.windows[role], classes, batch_size, device) for role in ("val", "test")}
 
 
 def write_history(run_dir: Path, history: list[dict[str, Any]]) -> None:
