@@ -142,3 +142,29 @@ def test_list_options_take_repeats_and_comma_lists_alike():
         int_list("--members", ["2,0"])
     bad = CliRunner().invoke(app, ["bench", "train", "--batch-size", "16,big"])
     assert bad.exit_code == 2 and "--batch-size takes integers >= 1" in bad.stderr
+
+
+def test_help_lists_the_choices_the_library_accepts():
+    from surfclass import cli
+    from surfclass.models import ALIASES, list_models
+    from surfclass.reproduce.budgets import BUDGETS
+    from surfclass.splits import PROTOCOLS
+    from surfclass.training.config import MONITORS
+    from surfclass.tuning.tuner import DESIGNS, STAGES
+
+    def listed(metavar: str) -> set[str]:
+        return set(metavar.strip("{}").split("|"))
+
+    deep = {ALIASES.get(n, n) for n in listed(cli.DEEP_CHOICES)}
+    assert deep == set(list_models())
+    assert listed(cli.MONITOR_CHOICES) == set(MONITORS)
+    assert listed(cli.STAGE_CHOICES) == set(STAGES)
+    assert listed(cli.DESIGN_CHOICES) == set(DESIGNS)
+    assert listed(cli.BUDGET_CHOICES) == {*BUDGETS, "FILE"}
+    wide = {"COLUMNS": "200"}
+    train = run("train", "--help", **wide).output
+    assert "{gru|cnn|transformer|mamba|gbm|minirocket}" in train and "{paper|runs|kfold|runs-kfold}" in train
+    assert "{val_loss|val_accuracy}" in train and "{auto|cpu|cuda}" in train
+    assert "[default: 150]" in train  # escaped, not eaten as markup
+    assert "{seq_len|params}" in run("tune", "--help", **wide).output
+    assert "{" + "|".join(PROTOCOLS) + "}" in run("reproduce", "--help", **wide).output

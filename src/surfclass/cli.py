@@ -25,7 +25,7 @@ from surfclass.io import read_mapping
 from surfclass.models import BASELINES
 from surfclass.paths import resolve_workdir
 from surfclass.progress import STDERR
-from surfclass.splits import PROTOCOLS, SplitConfig, get_split, split_path
+from surfclass.splits import PROTOCOLS, ROLES, SplitConfig, get_split, split_path
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="Surface classification from energy signals.")
 bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks that print figures.")
@@ -33,14 +33,32 @@ app.add_typer(bench_app, name="bench")
 console = Console()
 F = TypeVar("F", bound=Callable[..., Any])
 
+
+def choices(*names: str) -> str:
+    """The metavar that lists an option's accepted values in `--help`."""
+    return "{" + "|".join(names) + "}"
+
+
+DEEP_CHOICES = choices("gru", "cnn", "transformer", "mamba")
+#: values of library constants that live beside PyTorch (`training.config.MONITORS`, `tuning.tuner.STAGES`
+#: and `DESIGNS`), repeated here so that `--help` imports no PyTorch; a test keeps them equal
+MONITOR_CHOICES = choices("val_loss", "val_accuracy")
+STAGE_CHOICES = choices("seq_len", "params")
+DESIGN_CHOICES = choices("random", "sobol")
+#: the named budgets of `reproduce.budgets.BUDGETS`, or a file
+BUDGET_CHOICES = choices("paper", "fast", "smoke", "FILE")
 JsonOption = Annotated[bool, typer.Option("--json", help="Machine-readable output on stdout.")]
 PreparedArgument = Annotated[str, typer.Argument(help="A prepared dataset.")]
-ModelOption = Annotated[str, typer.Option(help="gru (also: rnn), cnn, transformer or mamba.")]
+ModelOption = Annotated[str, typer.Option(metavar=DEEP_CHOICES, help="The model (gru is also called rnn).")]
 TrainModelOption = Annotated[
-    str, typer.Option(help=f"gru (also: rnn), cnn, transformer, mamba, or a baseline: {', '.join(BASELINES)}.")
+    str,
+    typer.Option(
+        metavar=choices("gru", "cnn", "transformer", "mamba", *BASELINES),
+        help="A deep model (gru is also called rnn) or a classical baseline.",
+    ),
 ]
 FeaturesOption = Annotated[str, typer.Option(help="Feature set (see `surfclass info`).")]
-ProtocolOption = Annotated[str, typer.Option(help=f"Split protocol: {', '.join(PROTOCOLS)}.")]
+ProtocolOption = Annotated[str, typer.Option(metavar=choices(*PROTOCOLS), help="Split protocol.")]
 ChunkSecondsOption = Annotated[float, typer.Option(help="Chunk duration of the paper protocol (s).")]
 SplitSeedOption = Annotated[int, typer.Option(help="Seed of the split.")]
 FoldsOption = Annotated[int, typer.Option(help="kfold and runs-kfold protocols: the number of test folds.")]
@@ -173,7 +191,8 @@ def prepare_command(
     source: Annotated[Path | None, typer.Option(help="Source folder (default: $SURFCLASS_DATA/<folder>).")] = None,
     workdir: WorkdirOption = None,
     imu_alignment: Annotated[
-        str | None, typer.Option(help="BorealTC: how motor data is put on the IMU clock: hold or spline.")
+        str | None,
+        typer.Option(metavar=choices("hold", "spline"), help="BorealTC: how motor data is put on the IMU clock."),
     ] = None,
     force: Annotated[bool, typer.Option(help="Rebuild even when inputs are unchanged.")] = False,
     as_json: JsonOption = False,
@@ -326,11 +345,11 @@ def train_command(
     gap_seconds: GapSecondsOption = 0.0,
     seq_len: Annotated[int | None, typer.Option(help="Window length in rows (default: the dataset's).")] = None,
     params: Annotated[Path | None, typer.Option(help="JSON/YAML file of hyper-parameters.")] = None,
-    epochs: Annotated[int | None, typer.Option(help="First round of epochs [default: 150].")] = None,
+    epochs: Annotated[int | None, typer.Option(help="First round of epochs \\[default: 150].")] = None,
     extend_epochs: Annotated[
         int | None,
         typer.Option(
-            help="Extra epochs when still improving at the end [default: 150 with the default --epochs, else 0]."
+            help="Extra epochs when still improving at the end \\[default: 150 with the default --epochs, else 0]."
         ),
     ] = None,
     early_stopping: Annotated[int, typer.Option(help="Stop after this many epochs without a better monitor.")] = 20,
@@ -341,7 +360,7 @@ def train_command(
         bool, typer.Option(help="Draw the strided training windows from a fresh random phase each epoch.")
     ] = False,
     monitor: Annotated[
-        str, typer.Option(help="Validation metric that keeps the weights and stops early: val_loss or val_accuracy.")
+        str, typer.Option(metavar=MONITOR_CHOICES, help="Validation metric that keeps the weights and stops early.")
     ] = "val_loss",
     grad_clip: GradClipOption = None,
     label_smoothing: Annotated[
@@ -353,7 +372,11 @@ def train_command(
     ] = 1,
     folds: FoldsOption = 5,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
-    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+    device: Annotated[str, typer.Option(metavar=choices("auto", "cpu", "cuda"), help="Where to compute.")] = "auto",
+    log: Annotated[
+        str | None,
+        typer.Option(metavar=choices("tensorboard"), help="Also log each epoch for TensorBoard (<run>/tensorboard/)."),
+    ] = None,
     resume: Annotated[bool, typer.Option(help="Continue an unfinished run from its last epoch.")] = False,
     force: Annotated[bool, typer.Option(help="Train again even when the run exists.")] = False,
     workdir: WorkdirOption = None,
@@ -385,6 +408,7 @@ def train_command(
         ensemble=ensemble,
         threads=threads,
         device=device,
+        log=log,
     )
     if config.split.cross_validated:
         from surfclass.training.crossval import cross_validate
@@ -435,7 +459,9 @@ def tune_command(
     dataset: PreparedArgument,
     model: ModelOption,
     features: FeaturesOption,
-    stage: Annotated[str, typer.Option(help="seq_len (window length) or params (hyper-parameters + lr).")] = "params",
+    stage: Annotated[
+        str, typer.Option(metavar=STAGE_CHOICES, help="seq_len: the window length; params: hyper-parameters and lr.")
+    ] = "params",
     seq_len: Annotated[int | None, typer.Option(help="Fixed window length for stage params.")] = None,
     protocol: ProtocolOption = "paper",
     chunk_seconds: ChunkSecondsOption = 10.0,
@@ -453,7 +479,10 @@ def tune_command(
     grad_clip: GradClipOption = None,
     seed: int = 0,
     design: Annotated[
-        str, typer.Option(help="First trials: random (TPE's seeded start) or sobol (a Sobol design seeded per study).")
+        str,
+        typer.Option(
+            metavar=DESIGN_CHOICES, help="First trials: TPE's seeded random start, or a Sobol design seeded per study."
+        ),
     ] = "random",
     storage: Annotated[str | None, typer.Option(help="Optuna storage URL, or journal:FILE.")] = None,
     jobs: Annotated[int, typer.Option(help="Worker processes on the study.")] = 1,
@@ -544,14 +573,20 @@ def step_printer(total: int) -> Callable[[str, dict[str, Any]], None]:
 def reproduce_command(
     dataset: PreparedArgument,
     budget: Annotated[
-        str, typer.Option(help="paper (80x20 tuning, 150+150 epochs), fast, smoke, or a YAML/JSON budget file.")
+        str,
+        typer.Option(
+            metavar=BUDGET_CHOICES, help="A named budget (paper: 80x20 tuning, 150+150 epochs) or a YAML/JSON file."
+        ),
     ] = "fast",
     resample_train: Annotated[
         bool, typer.Option(help="Deep models tune and train on windows from a fresh random phase each epoch.")
     ] = False,
     monitor: Annotated[
         str | None,
-        typer.Option(help="Validation metric the final training keeps its weights on (default: the budget's)."),
+        typer.Option(
+            metavar=MONITOR_CHOICES,
+            help="Validation metric the final training keeps its weights on (default: the budget's).",
+        ),
     ] = None,
     grad_clip: Annotated[
         float | None,
@@ -559,11 +594,13 @@ def reproduce_command(
     ] = None,
     protocol: Annotated[
         list[str] | None,
-        typer.Option(help=f"Protocols (default paper): {', '.join(PROTOCOLS)} (kfold ones tune every fold)."),
+        typer.Option(metavar=choices(*PROTOCOLS), help="Protocols (default paper; kfold ones tune every fold)."),
     ] = None,
     folds: FoldsOption = 5,
     seeds: Annotated[int, typer.Option(help="Training seeds per cell (mean ± std).")] = 1,
-    models: Annotated[list[str] | None, typer.Option(help="Models (default: the four deep ones).")] = None,
+    models: Annotated[
+        list[str] | None, typer.Option(metavar=DEEP_CHOICES, help="Models (default: the four deep ones).")
+    ] = None,
     baselines: Annotated[bool, typer.Option(help="Add the classical baselines (gbm, minirocket) as columns.")] = False,
     sets: Annotated[list[str] | None, typer.Option(help="Feature sets (default: the paper's rows).")] = None,
     results: Annotated[Path, typer.Option(help="Folder of the tables and plots.")] = Path("results"),
@@ -659,9 +696,7 @@ def demo_command(
 @reports_errors
 def evaluate_command(
     run: Annotated[Path, typer.Argument(help="A run directory (bundle).")],
-    role: Annotated[
-        str, typer.Option(help="Split role to evaluate: test, val, train, proxy_train or proxy_val.")
-    ] = "test",
+    role: Annotated[str, typer.Option(metavar=choices(*ROLES), help="Split role to evaluate.")] = "test",
     workdir: WorkdirOption = None,
     as_json: JsonOption = False,
 ) -> None:
@@ -809,7 +844,7 @@ def predict_command(
 @reports_errors
 def export_command(
     bundle: Annotated[Path, typer.Argument(help="A bundle (run directory).")],
-    fmt: Annotated[str, typer.Option("--format", help="Export format: onnx.")] = "onnx",
+    fmt: Annotated[str, typer.Option("--format", metavar=choices("onnx"), help="Export format.")] = "onnx",
     out: Annotated[Path | None, typer.Option(help="Output file (default: <bundle>/model.onnx).")] = None,
     opset: Annotated[int, typer.Option(help="ONNX opset (>= 17).")] = 17,
     as_json: JsonOption = False,
@@ -938,7 +973,10 @@ def bench_windows_command(
 @reports_errors
 def bench_train_command(
     dataset: str = "borealtc",
-    models: Annotated[list[str] | None, typer.Option("--model", help="Models to time.")] = None,
+    models: Annotated[
+        list[str] | None,
+        typer.Option("--model", metavar=DEEP_CHOICES, help="Models to time (repeat or comma-separate)."),
+    ] = None,
     batch_size: Annotated[list[str] | None, typer.Option(help="Batch sizes.")] = None,
     threads: int = 2,
     seconds: Annotated[float, typer.Option(help="Timed training per model and batch size.")] = 5.0,
