@@ -15,6 +15,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from typing import Any
 
+import pooch
 import pytest
 from typer.testing import CliRunner
 
@@ -164,6 +165,24 @@ def test_zenodo_files_verified_by_listed_md5_then_skipped(server: Server, tmp_pa
     again = fetch("belyaev-kushnarev", tmp_path, base_url=server.url, progress=False)
     assert again.skipped == BK_FILES and again.downloaded_bytes == 0
     assert server.file_hits("/records/") == []  # only the record listing was read
+
+
+def test_the_transport_is_pooch(server: Server, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[tuple[str, dict[str, Any]]] = []
+    original = pooch.HTTPDownloader.__call__
+
+    def recording(self: pooch.HTTPDownloader, url: str, output_file: Any, *args: Any, **kwargs: Any) -> Any:
+        calls.append((url, self.kwargs))
+        return original(self, url, output_file, *args, **kwargs)
+
+    monkeypatch.setattr(pooch.HTTPDownloader, "__call__", recording)
+    bodies = serve_zenodo(server)
+    result = fetch("belyaev-kushnarev", tmp_path, base_url=server.url, progress=False)
+    assert result.downloaded_bytes == sum(len(b) for b in bodies.values())
+    files = [f"{server.url}/records/17165944/files/{name}?download=1" for name in BK_FILES]
+    assert [url for url, _ in calls] == [f"{server.url}/api/records/17165944", *files]
+    assert all(k["timeout"] == fetch_module.TIMEOUT_S for _, k in calls)
+    assert all(k["headers"]["User-Agent"].startswith("surfclass/") for _, k in calls)
 
 
 def test_corrupt_file_is_downloaded_again(server: Server, tmp_path: Path) -> None:

@@ -272,6 +272,55 @@ def test_rerun_is_a_no_op_and_a_changed_spec_rebuilds(tmp_path):
     assert changed.manifest["definition"]["constants"]["track"]["value"] == 0.5
 
 
+def test_a_new_feature_set_keeps_the_fingerprint_splits_and_bundles(tmp_path):
+    from surfclass.inference.evaluate import evaluate_bundle
+    from surfclass.training import TrainConfig, train
+
+    source = write_robot_logs(tmp_path / "logs")
+    spec = robot_spec(source=source)
+    first = prepare_spec(tmp_path, spec)
+    work = tmp_path / "w"
+    prepared = PreparedDataset.open("fixture-robot", work)
+    split = get_split(prepared, "motors", SplitConfig(chunk_seconds=2.0))
+    config = TrainConfig(
+        dataset="fixture-robot", model="cnn", features="energy", epochs=1, extend_epochs=0, seq_len=10,
+        split=SplitConfig(chunk_seconds=2.0),
+    )  # fmt: skip
+    run = train(config, workdir=work, progress=False).path
+    spec["feature_sets"]["speeds"] = {"view": "motors", "columns": ["velL", "velR"]}
+    spec["views"]["motors"]["window_seconds"] = 2.5
+    updated = prepare_spec(tmp_path, spec)
+    assert updated.status == "updated" and updated.manifest["fingerprint"] == first.manifest["fingerprint"]
+    assert updated.manifest["views"] == first.manifest["views"]  # the same files, not rebuilt
+    again = PreparedDataset.open("fixture-robot", work)
+    assert again.definition.feature_set("speeds").columns == ("velL", "velR")
+    assert again.definition.default_seq_len("motors", "cnn") == 50  # 2.5 s at 20 Hz
+    assert again.definition.default_seq_len("imu", "cnn") == 50  # 1 s at 50 Hz, the default
+    assert get_split(again, "motors", SplitConfig(chunk_seconds=2.0)).key == split.key
+    assert evaluate_bundle(run, workdir=work)["windows"] > 0  # the bundle's data is still this data
+    assert prepare_spec(tmp_path, spec).status == "up-to-date"
+
+
+def test_a_feature_set_naming_a_missing_column_is_refused_before_anything_is_written(tmp_path):
+    from surfclass.datasets.store import check_feature_sets
+
+    source = write_robot_logs(tmp_path / "logs", runs=2, seconds=6.0)
+    prepared = prepare_spec(tmp_path, robot_spec(source=source))
+    definition = PreparedDataset(prepared.path).definition
+    broken = {name: {**view, "channels": view["channels"][1:]} for name, view in prepared.manifest["views"].items()}
+    with pytest.raises(
+        ConfigError, match=r"manifest: feature set 'energy' names column\(s\) 'curL' that view 'motors'"
+    ):
+        check_feature_sets(definition, broken, Path("manifest"))
+
+
+def test_window_seconds_must_be_positive(tmp_path):
+    spec = robot_spec(source=tmp_path)
+    spec["views"]["motors"]["window_seconds"] = 0
+    with pytest.raises(ConfigError, match=r"views\.motors\.window_seconds: expected a positive number; got 0"):
+        load_spec(write_spec(tmp_path / "my_robot.yaml", spec))
+
+
 def test_rate_mismatch_and_bad_cells_name_file_run_and_column(tmp_path):
     source = write_robot_logs(tmp_path / "logs", runs=2, seconds=6.0)
     spec = robot_spec(source=source)

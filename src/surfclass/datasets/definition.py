@@ -55,6 +55,8 @@ class DatasetDefinition:
     loader_options: dict[str, Any] = field(default_factory=dict)
     #: default window length in rows, by view and model name
     seq_len: dict[str, dict[str, int]] = field(default_factory=dict)
+    #: default window length in seconds, by view, for the models `seq_len` does not list (else 1 s)
+    window_seconds: dict[str, float] = field(default_factory=dict)
     #: where and how `surfclass fetch` downloads the source files (see surfclass.datasets.fetch)
     fetch: dict[str, Any] = field(default_factory=dict)
     #: a simulated dataset: keyword arguments of `surfclass.datasets.simulator.write_demo_logs`, which writes
@@ -73,8 +75,11 @@ class DatasetDefinition:
         return self.feature_sets[name]
 
     def default_seq_len(self, view: str, model: str) -> int:
-        """The dataset's default window length (rows) for a model on a view: the paper's value, else 1 s."""
-        return int(self.seq_len.get(view, {}).get(model, round(self.views[view].rate)))
+        """The dataset's default window length (rows) for a model on a view: the paper's value (`seq_len`), else
+        the view's `window_seconds` (default 1 s) at its rate, at least one row."""
+        if model in self.seq_len.get(view, {}):
+            return int(self.seq_len[view][model])
+        return max(1, round(self.window_seconds.get(view, 1.0) * self.views[view].rate))
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -89,6 +94,7 @@ class DatasetDefinition:
             "feature_sets": {f.name: {"view": f.view, "columns": list(f.columns)} for f in self.feature_sets.values()},
             "constants": {k: {"value": c.value, "unit": c.unit, "source": c.source} for k, c in self.constants.items()},
             "seq_len": self.seq_len,
+            **({"window_seconds": self.window_seconds} if self.window_seconds else {}),
         }
 
 
@@ -143,6 +149,7 @@ def parse_definition(raw: dict[str, Any], origin: str) -> DatasetDefinition:
         seq_len={
             view: {m: int(n) for m, n in per_model.items()} for view, per_model in (raw.get("seq_len") or {}).items()
         },
+        window_seconds={view: float(seconds) for view, seconds in (raw.get("window_seconds") or {}).items()},
         fetch=dict(raw.get("fetch") or {}),
         generate=dict(raw.get("generate") or {}),
     )

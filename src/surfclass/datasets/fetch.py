@@ -30,28 +30,36 @@ and actual values; (3) archives are unpacked (again on every fetch) after every 
 absolute paths, `..` parts and links are refused (zip-slip). No network (refused, DNS failure, timeout)
 gives one ConfigError that says where to download the data by hand and how to point `--source` at it.
 `base_url` (or `$SURFCLASS_FETCH_BASE_URL`) replaces the scheme and host of every URL, for mirrors and tests.
+
+The HTTP transport is pooch's `HTTPDownloader` (requests underneath: redirects, proxies from the environment,
+`TIMEOUT_S` per connection attempt and per read, the surfclass User-Agent), for the files and the Zenodo
+listing alike. pooch's cache, registry and processors are not used; surfclass adds what they lack: the size
+cap and hashing on the way (`CappedWriter`, the file-like object pooch writes into), the atomic install after
+verification, Git LFS pointers, Zenodo checksums, archive unpacking with a size budget and link refusal, the
+rich progress bar (`PoochBar`, pooch's progress bar protocol), `rebase` and the one-line errors that say what
+to do, into which requests' exceptions are translated.
 """
 
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import re
 import stat
 import tarfile
 import tempfile
-import urllib.error
-import urllib.request
 import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
-from http.client import HTTPException, HTTPResponse
 from pathlib import Path, PurePosixPath
 from typing import IO, Any
 from urllib.parse import urlsplit, urlunsplit
 
+import pooch
+import requests
 from rich.progress import BarColumn, DownloadColumn, Progress, TaskID, TextColumn, TransferSpeedColumn
 
 from surfclass import __version__
@@ -65,6 +73,8 @@ from surfclass.progress import STDERR
 BASE_URL_ENV = "SURFCLASS_FETCH_BASE_URL"
 DEFAULT_DEST = "surfclass-data"
 TIMEOUT_S = 30.0  # per connection attempt and per read
+#: identity: the bytes sent are the file's bytes (no gzip), as its size and the Content-Length say
+HEADERS = {"User-Agent": f"surfclass/{__version__}", "Accept-Encoding": "identity"}
 CHUNK_BYTES = 1 << 20
 #: the most bytes written for a download whose size is not known beforehand
 MAX_UNKNOWN_DOWNLOAD_BYTES = 16 << 30
@@ -294,6 +304,99 @@ def download_bar(enabled: bool) -> Iterator[Progress]:
         yield bar
 
 
+def root_cause(exc: BaseException) -> BaseException:
+    """The innermost exception behind a requests error: the socket's own words ("[Errno 111] Connection refused",
+    "timed out", "IncompleteRead(…)") instead of urllib3's pool and retry wrappers."""
+    while (inner := exc.__cause__ or exc.__context__) is not None:
+        exc = inner
+    return exc
+
+
+class CappedWriter:
+    """The file-like object pooch writes a download into: a temporary `.part` file beside `target`, made at the
+    first byte (a failed connection leaves nothing), hashed (sha256, md5) on the way.
+
+    At most `size` bytes (the expected size, when known; else `MAX_UNKNOWN_DOWNLOAD_BYTES`) are taken: a server
+    sending more is refused (DataError) as soon as it does; the caller then `discard`s the partial file."""
+
+    def __init__(self, target: Path, size: int | None) -> None:
+        self.target, self.size = target, size
+        self.limit = size if size is not None else MAX_UNKNOWN_DOWNLOAD_BYTES
+        self.written = 0
+        self.sha256, self.md5 = hashlib.sha256(), hashlib.md5(usedforsecurity=False)
+        self.tmp: Path | None = None
+        self.out: IO[bytes] | None = None
+
+    def file(self) -> IO[bytes]:
+        if self.out is None:
+            self.target.parent.mkdir(parents=True, exist_ok=True)
+            fd, name = tempfile.mkstemp(prefix=f".{self.target.name}.", suffix=".part", dir=self.target.parent)
+            self.tmp, self.out = Path(name), os.fdopen(fd, "wb")
+            as_umask_allows(self.tmp)
+        return self.out
+
+    def write(self, block: bytes) -> int:
+        if self.written + len(block) > self.limit:
+            cap = "its expected size" if self.size is not None else "the limit for a file of unknown size"
+            raise DataError(
+                f"the server sent more than {cap}, {self.limit} bytes; the partial download was deleted",
+                file=self.target,
+            )
+        self.file().write(block)
+        self.written += len(block)
+        self.sha256.update(block)
+        self.md5.update(block)
+        return len(block)
+
+    def tell(self) -> int:
+        return self.written
+
+    def flush(self) -> None:
+        if self.out is not None:
+            self.out.flush()
+
+    def finish(self) -> tuple[Path, Digest]:
+        """Close the download (an empty one is made now) and return its path and digest; the caller owns it."""
+        self.file().close()
+        assert self.tmp is not None
+        return self.tmp, Digest(size=self.written, sha256=self.sha256.hexdigest(), md5=self.md5.hexdigest())
+
+    def discard(self) -> None:
+        if self.out is not None:
+            self.out.close()
+        if self.tmp is not None:
+            self.tmp.unlink(missing_ok=True)
+
+
+class PoochBar:
+    """pooch's progress bar protocol (`total`, `update`, `reset`, `close`) onto the fetch's rich bar.
+
+    pooch counts `chunk_size` per chunk and ends with `reset()` and `update(total)`: the rich task advances by the
+    bytes `sink` really took (`sink.tell()`) instead, and not at all without a `bar`. pooch sets `total` (the
+    Content-Length) once the server has answered, so `answered` tells a lost connection from an unreachable host."""
+
+    def __init__(self, sink: Any, bar: Progress | None, task: TaskID) -> None:
+        self.sink, self.bar, self.task = sink, bar, task
+        self.total: int | None = None
+        self.shown = 0
+
+    @property
+    def answered(self) -> bool:
+        return self.total is not None
+
+    def update(self, n: int = 0) -> None:
+        if self.bar is not None:
+            done = self.sink.tell()
+            self.bar.advance(self.task, done - self.shown)
+            self.shown = done
+
+    def reset(self) -> None:
+        self.update()
+
+    def close(self) -> None:
+        self.update()
+
+
 class Downloader:
     """Carries out one fetch plan: HTTP requests, verified atomic writes, bookkeeping in a FetchResult."""
 
@@ -304,21 +407,27 @@ class Downloader:
         self.task: TaskID = bar.add_task(f"fetching {plan.dataset}", total=None)
         self.result = FetchResult(source=plan.target)
 
-    def open(self, url: str, what: str) -> HTTPResponse:
-        """GET `url` (rebased); network failures and HTTP errors become one-line errors saying what to do."""
+    def get(self, url: str, what: str, sink: Any, counted: bool = True) -> None:
+        """GET `url` (rebased) into the file-like `sink` through pooch's HTTPDownloader (counted on the rich bar,
+        if `counted`); network failures and HTTP errors become one-line errors saying what to do."""
         url = rebase(url, self.base_url)
-        request = urllib.request.Request(url, headers={"User-Agent": f"surfclass/{__version__}"})
+        progress = PoochBar(sink, self.bar if counted else None, self.task)
+        downloader = pooch.HTTPDownloader(
+            progressbar=progress, chunk_size=CHUNK_BYTES, timeout=TIMEOUT_S, headers=HEADERS
+        )
         try:
-            return urllib.request.urlopen(request, timeout=TIMEOUT_S)
-        except urllib.error.HTTPError as exc:
-            exc.close()
-            if exc.code in (404, 410):
-                raise NotOnServer(f"{url} answered HTTP {exc.code} ({what}); {self.plan.by_hand()}") from None
+            downloader(url, sink, None)
+        except requests.HTTPError as exc:
+            code, reason = exc.response.status_code, exc.response.reason
+            exc.response.close()
+            if code in (404, 410):
+                raise NotOnServer(f"{url} answered HTTP {code} ({what}); {self.plan.by_hand()}") from None
             raise ConfigError(
-                f"{url} answered HTTP {exc.code} {exc.reason} ({what}); try again later, or {self.plan.by_hand()}"
+                f"{url} answered HTTP {code} {reason} ({what}); try again later, or {self.plan.by_hand()}"
             ) from None
-        except (urllib.error.URLError, OSError, HTTPException) as exc:
-            reason = exc.reason if isinstance(exc, urllib.error.URLError) else exc
+        except requests.RequestException as exc:
+            cause = root_cause(exc)
+            reason = f"download of {what} interrupted: {cause!r}" if progress.answered else cause
             raise self.unreachable(url, reason) from None
 
     def unreachable(self, url: str, reason: object) -> ConfigError:
@@ -328,46 +437,20 @@ class Downloader:
             f"cannot download {self.plan.dataset}: {host} is unreachable ({reason}); {self.plan.by_hand()}"
         )
 
-    def read(self, response: HTTPResponse, url: str, what: str) -> bytes:
-        """The next chunk of a response; a connection lost on the way is a network error."""
-        try:
-            return response.read(CHUNK_BYTES)
-        except (OSError, HTTPException) as exc:
-            raise self.unreachable(url, f"download of {what} interrupted: {exc!r}") from None
-
     def stream(self, url: str, what: str, target: Path, size: int | None = None) -> tuple[Path, Digest]:
         """Download `url` to a temporary file beside `target`, hashing on the way; the caller owns the file.
 
-        At most `size` bytes (the expected size, when known; else `MAX_UNKNOWN_DOWNLOAD_BYTES`) are written: a
-        server sending more is refused as soon as it does, the partial file deleted."""
-        limit = size if size is not None else MAX_UNKNOWN_DOWNLOAD_BYTES
-        written = 0
-        sha256, md5 = hashlib.sha256(), hashlib.md5(usedforsecurity=False)
-        with self.open(url, what) as response:  # connect first: no folder or file is made when that fails
-            target.parent.mkdir(parents=True, exist_ok=True)
-            fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
-            tmp = Path(name)
-            as_umask_allows(tmp)
-            try:
-                with os.fdopen(fd, "wb") as out:
-                    while block := self.read(response, url, what):
-                        written += len(block)
-                        if written > limit:
-                            cap = "its expected size" if size is not None else "the limit for a file of unknown size"
-                            raise DataError(
-                                f"the server sent more than {cap}, {limit} bytes; the partial download was deleted",
-                                file=target,
-                            )
-                        out.write(block)
-                        sha256.update(block)
-                        md5.update(block)
-                        self.bar.advance(self.task, len(block))
-            except BaseException:
-                tmp.unlink(missing_ok=True)
-                raise
-        size = tmp.stat().st_size
-        self.result.downloaded_bytes += size
-        return tmp, Digest(size=size, sha256=sha256.hexdigest(), md5=md5.hexdigest())
+        At most `size` bytes (else `MAX_UNKNOWN_DOWNLOAD_BYTES`) are written (`CappedWriter`): a server sending
+        more is refused as soon as it does, the partial file deleted."""
+        writer = CappedWriter(target, size)
+        try:
+            self.get(url, what, writer)
+            tmp, digest = writer.finish()
+        except BaseException:
+            writer.discard()
+            raise
+        self.result.downloaded_bytes += writer.written
+        return tmp, digest
 
     def install(self, tmp: Path, actual: Digest, expected: Digest, target: Path) -> None:
         """Rename a verified download into place; a failed check deletes it and names the file and values."""
@@ -419,11 +502,12 @@ class Downloader:
     def listed_checksums(self) -> dict[str, Digest]:
         """Size and md5 of each file of a Zenodo record, by file name, from the record API."""
         url = str(self.plan.checksums)
-        with self.open(url, "the record's file list") as response:
-            try:
-                record = json.load(response)
-            except (ValueError, OSError, HTTPException) as exc:
-                raise ConfigError(f"{url} did not return a Zenodo record ({exc}); {self.plan.by_hand()}") from None
+        buffer = io.BytesIO()
+        self.get(url, "the record's file list", buffer, counted=False)
+        try:
+            record = json.loads(buffer.getvalue())
+        except ValueError as exc:
+            raise ConfigError(f"{url} did not return a Zenodo record ({exc}); {self.plan.by_hand()}") from None
         files = record.get("files") if isinstance(record, dict) else None
         if isinstance(files, dict):  # the InvenioRDM form: {"entries": [...] or {key: entry}}
             files = files.get("entries")

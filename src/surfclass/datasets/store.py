@@ -45,13 +45,41 @@ DEFAULT_OPTIONS: dict[str, dict[str, Any]] = {"borealtc": {"imu_alignment": "hol
 @dataclass
 class PrepareResult:
     path: Path
-    status: str  # "prepared" or "up-to-date"
+    status: str  # "prepared", "up-to-date", or "updated" (the same data, only its feature sets or defaults changed)
     manifest: dict[str, Any]
 
 
 def definition_record(definition: DatasetDefinition) -> dict[str, Any]:
     """A definition as JSON data that `parse_definition` reads back (loader and loader options included)."""
     return {**definition.to_dict(), "loader": definition.loader, "loader_options": definition.loader_options}
+
+
+#: definition entries that select from or describe the prepared data without changing it: editing them keeps
+#: the fingerprint, so saved splits, runs and bundles stay valid
+NOT_DATA_KEYS = ("feature_sets", "seq_len", "window_seconds", "title", "home", "licence")
+
+
+def data_fingerprint(inputs: dict[str, Any], options: dict[str, Any], version: str, record: dict[str, Any]) -> str:
+    """The identity of prepared data: its input files, options, the surfclass version and the definition's
+    derivation (`record` from `definition_record`, less `NOT_DATA_KEYS`)."""
+    derivation = {key: value for key, value in record.items() if key not in NOT_DATA_KEYS}
+    return sha256_json({"inputs": inputs, "options": options, "version": version, "definition": derivation})
+
+
+def check_feature_sets(definition: DatasetDefinition, views: dict[str, Any], where: Path) -> None:
+    """Every feature set names a prepared view and channels of it (`views`: the manifest's view records)."""
+    for feature_set in definition.feature_sets.values():
+        channels = views.get(feature_set.view, {}).get("channels")
+        if channels is None:
+            raise ConfigError(
+                f"{where}: feature set {feature_set.name!r} names view {feature_set.view!r}, not prepared"
+            )
+        unknown = [c for c in feature_set.columns if c not in channels]
+        if unknown:
+            raise ConfigError(
+                f"{where}: feature set {feature_set.name!r} names column(s) {', '.join(map(repr, unknown))} that view "
+                f"{feature_set.view!r} lacks; it has {', '.join(channels)}"
+            )
 
 
 def prepare(
@@ -143,14 +171,17 @@ def prepare_locked(
         str(p.relative_to(source_dir)): {"sha256": sha256_file(p), "bytes": p.stat().st_size}
         for p in track(files, "hashing inputs", enabled=progress)
     }
-    fingerprint = sha256_json(
-        {"inputs": inputs, "options": options, "version": __version__, "definition": stored_definition}
-    )
+    fingerprint = data_fingerprint(inputs, options, __version__, stored_definition)
     manifest_path = target / MANIFEST
     if not force and manifest_path.is_file():
         existing = read_json(manifest_path)
         if existing.get("fingerprint") == fingerprint:
-            return PrepareResult(target, "up-to-date", existing)
+            if sha256_json(existing.get("definition")) == sha256_json(stored_definition):  # JSON lists vs tuples
+                return PrepareResult(target, "up-to-date", existing)
+            updated = {**existing, "definition": stored_definition}  # new feature sets over the same views
+            check_feature_sets(definition, updated["views"], manifest_path)
+            write_json_atomic(manifest_path, updated)
+            return PrepareResult(target, "updated", updated)
 
     tables: dict[str, list[pd.DataFrame]] = {view: [] for view in definition.views}
     run_records = []
@@ -190,6 +221,7 @@ def prepare_locked(
                 "runs": len(frames),
                 "channels": channels,
             }
+        check_feature_sets(definition, view_records, source_dir)
         manifest = {
             "dataset": name,
             "title": definition.title,

@@ -42,8 +42,8 @@ INPUT = "windows"
 OUTPUTS = ("logits", "probabilities")
 META_KEY = "surfclass.bundle"
 WEIGHTS_KEY = "surfclass.weights_sha256"
-#: the extra that installs each optional module of this file
-EXTRAS = {"onnx": "onnx", "onnxruntime": "runtime"}
+#: the extra that installs each optional module `require` imports (this file's, and training's tensorboard)
+EXTRAS = {"onnx": "onnx", "onnxruntime": "runtime", "tensorboard": "tensorboard"}
 
 
 def require(module: str, purpose: str) -> ModuleType:

@@ -16,6 +16,8 @@ from surfclass.splits import SplitConfig
 MONITORS = ("val_loss", "val_accuracy")
 #: the monitor of runs, budgets and studies unless told otherwise
 DEFAULT_MONITOR = MONITORS[0]
+#: where a run may log its epochs besides history.csv (`TrainConfig.log`; None: nowhere else)
+LOGS = ("tensorboard",)
 
 
 def check_grad_clip(grad_clip: float | None) -> None:
@@ -76,6 +78,9 @@ class TrainConfig:
     ensemble: int = 1
     threads: int | None = None
     device: str = "auto"
+    #: deep models: "tensorboard" also writes each epoch's history.csv row as TensorBoard scalars to the
+    #: `tensorboard/` folder beside it; like threads and device, not part of the run's identity
+    log: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "model", canonical_name(self.model))  # `gru` trains (and names) the `rnn` run
@@ -103,6 +108,10 @@ class TrainConfig:
             raise ConfigError("an ensemble makes its own validation folds: give it a split without val_folds")
         if self.device not in ("auto", "cpu", "cuda"):
             raise ConfigError(f"device must be auto, cpu or cuda, got {self.device!r}")
+        if self.log is not None and self.log not in LOGS:
+            raise ConfigError(f"log must be {' or '.join(LOGS)} (or unset for none), got {self.log!r}")
+        if self.log is not None and is_baseline(self.model):
+            raise ConfigError(f"--log logs the epochs of deep models only; {self.model} is a classical baseline")
 
     @property
     def resolved_weight_decay(self) -> float:
@@ -126,6 +135,8 @@ class TrainConfig:
         raw = {**asdict(self), "split": self.split.to_dict()}
         if self.ensemble == 1:
             del raw["ensemble"]
+        if self.log is None:
+            del raw["log"]
         return raw
 
     @classmethod
@@ -155,8 +166,9 @@ class TrainConfig:
 
         The hash covers the resolved parameters and weight decay, so a changed default makes a new run;
         `resample_train`, `monitor`, `grad_clip`, `label_smoothing` and `ensemble` enter it only when not at
-        their defaults, so runs from before those options keep their names."""
-        identity = {k: v for k, v in self.to_dict().items() if k not in ("threads", "device")}
+        their defaults, so runs from before those options keep their names. `threads`, `device` and `log` never
+        enter it: a run trained on more threads, another device or with TensorBoard logs is the same run."""
+        identity = {k: v for k, v in self.to_dict().items() if k not in ("threads", "device", "log")}
         if not self.resample_train:
             del identity["resample_train"]
         if self.monitor == DEFAULT_MONITOR:

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import csv
 import io
+import shutil
 import time
 from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -29,6 +31,7 @@ from surfclass.evaluation.open_set import FALSE_REJECTION, max_probability, reje
 from surfclass.evaluation.plots import plot_confusion, plot_curves, plot_reliability
 from surfclass.inference.bundle import save_bundle
 from surfclass.inference.meta import BUNDLE_FILE, bundle_meta
+from surfclass.inference.onnx import require
 from surfclass.io import read_json, write_json_atomic, write_text_atomic
 from surfclass.locks import LOCK_FILE, exclusive
 from surfclass.models import baseline_function, create_model, is_baseline
@@ -44,7 +47,12 @@ from surfclass.training.config import TrainConfig
 from surfclass.training.data import ScaledData, WindowData, scaled_data, window_data
 from surfclass.training.fit import FitState, Fitter, fit, pick_device, predict_logits
 
+if TYPE_CHECKING:
+    from torch.utils.tensorboard import SummaryWriter
+
 CONFIG_FILE = "config.json"
+#: the folder beside history.csv where `--log tensorboard` writes its event files
+TENSORBOARD_DIR = "tensorboard"
 
 
 @dataclass
@@ -190,15 +198,19 @@ def fit_model(
     fit_dir.mkdir(parents=True, exist_ok=True)
     fitter = Fitter(model, config, device)
     state = fitter.restore(*checkpoint) if checkpoint is not None else FitState(max_epochs=config.epochs)
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total} {task.fields[stats]}"),
-        TimeRemainingColumn(),
-        console=STDERR,
-        disable=not progress,
-        transient=True,
-    ) as bar:
+    log = epoch_log(config, fit_dir, fresh=checkpoint is None)
+    with (
+        log if log is not None else nullcontext(),
+        Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TextColumn("{task.completed}/{task.total} {task.fields[stats]}"),
+            TimeRemainingColumn(),
+            console=STDERR,
+            disable=not progress,
+            transient=True,
+        ) as bar,
+    ):
         task = bar.add_task(
             f"{config.model} {config.features}{label}", total=state.max_epochs, completed=state.epoch, stats=""
         )
@@ -207,6 +219,8 @@ def fit_model(
             tensors, extra = fitter.snapshot(state)
             save_checkpoint(fit_dir, state.epoch, tensors, extra)
             write_history(fit_dir, state.history)
+            if log is not None:
+                log_epoch(log, record)
             stats = (
                 f"loss {record['train_loss']:.4f} val {record['val_loss']:.4f} "
                 f"acc {record['val_accuracy']:.3f} lr {record['lr']:.1e}"
@@ -363,3 +377,30 @@ def write_history(run_dir: Path, history: list[dict[str, Any]]) -> None:
     writer.writeheader()
     writer.writerows(history)
     write_text_atomic(run_dir / "history.csv", text.getvalue())
+
+
+def epoch_log(config: TrainConfig, fit_dir: Path, fresh: bool) -> SummaryWriter | None:
+    """The TensorBoard writer of a fit in `fit_dir` when `config.log` asks for one, else None.
+
+    It writes to `<fit_dir>/tensorboard/`; a resumed fit appends (a new event file, its epochs continuing the
+    steps), a `fresh` one (no checkpoint: a new run or --force) first removes the events of an earlier fit.
+    """
+    if config.log != "tensorboard":
+        return None
+    require("tensorboard", "--log tensorboard")
+    from torch.utils.tensorboard import SummaryWriter
+
+    log_dir = fit_dir / TENSORBOARD_DIR
+    if fresh:
+        shutil.rmtree(log_dir, ignore_errors=True)
+    return SummaryWriter(log_dir=str(log_dir))
+
+
+def log_epoch(log: SummaryWriter, record: dict[str, Any]) -> None:
+    """One epoch's history.csv row as TensorBoard scalars, one per column, at step `epoch` (flushed at once,
+    so an interrupted run keeps the epochs it checkpointed)."""
+    step = int(record["epoch"])
+    for column, value in record.items():
+        if column != "epoch":
+            log.add_scalar(column, float(value), global_step=step)
+    log.flush()

@@ -96,6 +96,7 @@ def open_spec(path: str | Path, source: str | Path | None = None) -> tuple[Datas
         },
         feature_sets=spec.feature_sets,
         constants=spec.constants,
+        window_seconds={v.name: v.window_seconds for v in spec.views.values() if v.window_seconds != 1.0},
         loader_options={**spec.record(), "rates": rates},
     )
     return definition, loader, source_dir

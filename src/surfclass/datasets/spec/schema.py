@@ -158,6 +158,8 @@ class ViewPlan:
     columns: tuple[str, ...]
     #: indices into RobotSpec.derived of the entries computed in this view
     derived: tuple[int, ...]
+    #: the default window of every model on this view, in seconds (1 unless the spec gives it)
+    window_seconds: float = 1.0
 
     @property
     def streams(self) -> tuple[str, ...]:
@@ -614,7 +616,9 @@ def _views(check: Checker, raw: Any, streams: dict[str, Stream], derived: tuple[
     for name, spec in check.mapping(raw, "views").items():
         path = f"views.{name}"
         check.name(name, path, "view")
-        spec = check.mapping(spec, path, required=("clock",), optional=("rate", "align", "description"))
+        spec = check.mapping(
+            spec, path, required=("clock",), optional=("rate", "align", "description", "window_seconds")
+        )
         clock = spec["clock"]
         if clock != UNIFORM and clock not in streams:
             check.expected(f"{path}.clock", f"{UNIFORM} or one of the streams {', '.join(streams)}", clock)
@@ -657,6 +661,7 @@ def _views(check: Checker, raw: Any, streams: dict[str, Stream], derived: tuple[
             description=check.string(spec.get("description", default), f"{path}.description"),
             columns=tuple(columns),
             derived=tuple(computed),
+            window_seconds=check.number(spec.get("window_seconds", 1.0), f"{path}.window_seconds", positive=True),
         )
     if not views:
         check.fail("views", "expected at least one view")
