@@ -41,7 +41,7 @@ label: {from: folder, level: 0}
 # each row: causal), linear or spline (interpolation: not causal). Rows are kept where every stream
 # has data.
 views:
-  motors: {clock: motors}
+  motors: {clock: motors, window_seconds: 2}   # default window of every model here (default 1 s)
   imu: {clock: imu, align: {motors: hold}}
   # grid: {clock: uniform, rate: 25, align: {motors: hold, imu: linear}}
 
