@@ -11,7 +11,7 @@ is knobs joined by `+`: `single` (the cell as the table trained it), `ensembleK`
 K members), `accuracy` (`--monitor val_accuracy`), `resampled` (`--resample-train`), `smoothX`
 (`--label-smoothing X`), `gapS` (a guard gap of
 S seconds, `--gap-seconds`), and cross-validation: `kfold` or `runs-kfold` (pooled over the folds), `foldsK`,
-`chunkS` (chunk seconds). The table's tuned cell of `--protocol` is used for every variant. Selection and early
+`chunkS` (chunk seconds), `splitN` (split seed N instead of the table's). The table's tuned cell of `--protocol` is used for every variant. Selection and early
 stopping use validation data only; the test uses every window once per run. Rows already in `--out` are
 kept, so the script resumes after an interruption; CPU seconds are the process's (one thread).
 `--summarize FILE ...` prints the mean ± std table of result files together.
@@ -61,6 +61,8 @@ def variant_changes(variant: str) -> tuple[dict[str, Any], dict[str, Any]]:
             split_changes["folds"] = int(value)
         elif name == "chunk" and value:
             split_changes["chunk_seconds"] = float(value)
+        elif name == "split" and value:
+            split_changes["seed"] = int(value)
         else:
             raise SystemExit(f"unknown knob {knob!r} in variant {variant!r}")
     return train_changes, split_changes
