@@ -10,10 +10,11 @@ schedule and stride (`surfclass.reproduce.runner.table_cell_config`), once per s
 is knobs joined by `+`: `single` (the cell as the table trained it), `ensembleK` (a cross-fitted ensemble of
 K members), `accuracy` (`--monitor val_accuracy`), `resampled` (`--resample-train`), `smoothX`
 (`--label-smoothing X`), `gapS` (a guard gap of
-S seconds, `--gap-seconds`), and cross-validation: `kfold` or `runs-kfold` (pooled over the folds), `foldsK`,
-`chunkS` (chunk seconds), `splitN` (split seed N instead of the table's). The table's tuned cell of `--protocol` is used for every variant. Selection and early
-stopping use validation data only; the test uses every window once per run. Rows already in `--out` are
-kept, so the script resumes after an interruption; CPU seconds are the process's (one thread).
+S seconds, `--gap-seconds`), `splitN` (split seed N instead of the table's), and cross-validation: `kfold`
+or `runs-kfold` (pooled over the folds), `foldsK`, `chunkS` (chunk seconds). The table's tuned cell of
+`--protocol` is used for every variant. Selection and early stopping use validation data only; the test
+uses every window once per run. Rows already in `--out` are kept, so the script resumes after an
+interruption; CPU seconds are the process's (one thread).
 `--summarize FILE ...` prints the mean ± std table of result files together.
 """
 

@@ -493,7 +493,7 @@ def tune_command(
     """Tune a model on the proxy split with Optuna (TPE + Hyperband); write the best parameters as JSON."""
     from surfclass.tuning import TuneConfig, tune
 
-    config = TuneConfig(
+    config = TuneConfig.from_options(
         dataset=dataset,
         model=model,
         features=features,
@@ -987,15 +987,50 @@ def bench_train_command(
         list[str] | None,
         typer.Option(help="Ensemble sizes K: K models one after another against K batched as one."),
     ] = None,
+    profile: Annotated[
+        bool,
+        typer.Option(help="Time each phase of a step (batch, forward, backward, optimizer) and the top operators."),
+    ] = False,
     workdir: WorkdirOption = None,
     as_json: JsonOption = False,
 ) -> None:
     """Training samples/s per model on BorealTC imu (set_6, L=80) and pro (set_1, L=8) windows."""
-    from surfclass.bench.train import bench_members, bench_train
+    from surfclass.bench.train import PHASES, bench_members, bench_train, profile_training
 
     model_names = list(split_list(models) or ()) or None
     batch_sizes = int_list("--batch-size", batch_size)
     sizes = int_list("--members", members)
+    if profile:
+        rows = profile_training(
+            PreparedDataset.open(dataset, workdir),
+            models=model_names,
+            batch_size=(batch_sizes or (256,))[0],
+            threads=threads,
+        )
+        if as_json:
+            print_json(rows)
+            return
+        table = Table(
+            "view",
+            "L",
+            "model",
+            *(f"{p} ms" for p in PHASES),
+            "samples/s",
+            "top operators (self CPU)",
+            title=f"where a training step, ms, goes ({threads} threads, batch {(batch_sizes or (256,))[0]})",
+        )
+        for r in rows:
+            heaviest = ", ".join(f"{o['name']} {o['share']:.0%}" for o in r["top_operators"][:3])
+            table.add_row(
+                r["view"],
+                str(r["seq_len"]),
+                r["model"],
+                *(f"{r[f'{p}_ms']:.2f}" for p in PHASES),
+                f"{r['samples_per_s']:.0f}",
+                heaviest,
+            )
+        console.print(table)
+        return
     if sizes:
         rows = bench_members(
             PreparedDataset.open(dataset, workdir),

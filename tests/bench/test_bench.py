@@ -130,3 +130,40 @@ def test_bench_windows_warms_up_and_reports_min_and_median(workdir):
     assert row["speedup_build_and_iterate"] == pytest.approx(
         row["naive_build_and_iterate_s"] / row["build_and_iterate_s"]
     )
+
+
+def test_a_phased_step_trains_exactly_as_the_plain_step(workdir):
+    import torch
+
+    from surfclass.bench.train import PHASES, endless_batches, phased_step, training_step
+
+    prepared = PreparedDataset.open("borealtc", workdir)
+    data = window_data(prepared, "set_1", SplitConfig(), 8, roles=("train",))
+    trained = []
+    for make_step in (training_step, phased_step):
+        torch.manual_seed(0)
+        model = create_model("cnn", len(data.features.columns), len(prepared.classes), 8)
+        step = make_step(
+            model, torch.optim.AdamW(model.parameters(), lr=1e-3), endless_batches(data.windows["train"], 16)
+        )
+        results = [step() for _ in range(3)]
+        trained.append(torch.cat([p.detach().flatten() for p in model.parameters()]))
+    assert all(set(r) == set(PHASES) and min(r.values()) >= 0 for r in results)
+    assert torch.equal(trained[0], trained[1])
+
+
+def test_bench_train_profile_times_each_phase_and_names_the_heaviest_operators(workdir):
+    args = ["bench", "train", "--workdir", str(workdir), "--threads", "1", "--batch-size", "16", "--profile"]
+    result = runner.invoke(app, [*args, "--model", "cnn,rnn", "--json"])
+    assert result.exit_code == 0, result.output
+    rows = json.loads(result.stdout)
+    assert [(r["feature_set"], r["model"]) for r in rows] == [(s, m) for s, _ in DEFAULT_CASES for m in ("cnn", "rnn")]
+    for r in rows:
+        phases = [r[f"{p}_ms"] for p in ("batch", "forward", "backward", "optimizer")]
+        assert min(phases) > 0 and r["samples_per_s"] == pytest.approx(16 / (sum(phases) / 1e3))
+        shares = [o["share"] for o in r["top_operators"]]
+        assert len(shares) == 5 and shares == sorted(shares, reverse=True) and 0 < sum(shares) <= 1
+        assert all(o["calls"] >= 1 and o["name"] for o in r["top_operators"])
+    assert any(o["name"].startswith("aten::") for r in rows for o in r["top_operators"])
+    table = runner.invoke(app, [*args, "--model", "cnn"], env={"COLUMNS": "200"})
+    assert table.exit_code == 0 and "forward ms" in table.stdout and "training step, ms" in table.stdout

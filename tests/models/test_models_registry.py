@@ -93,6 +93,8 @@ def test_gru_is_an_alias_of_the_registered_rnn():
     assert type(create_model("gru", 3, 2, 8)) is type(create_model("rnn", 3, 2, 8))
     gru = TrainConfig(dataset="borealtc", model="gru", features="set_1")
     assert gru == TrainConfig(dataset="borealtc", model="rnn", features="set_1") and gru.run_name().startswith("rnn-")
-    assert TuneConfig(dataset="borealtc", model="gru", features="set_1").study_name.startswith("borealtc-rnn-")
+    assert TuneConfig.from_options(dataset="borealtc", model="gru", features="set_1").study_name.startswith(
+        "borealtc-rnn-"
+    )
     with pytest.raises(ConfigError, match=r"unknown model 'lstm'; valid models: cnn, mamba, rnn, transformer, gbm"):
         TrainConfig(dataset="borealtc", model="lstm", features="set_1")

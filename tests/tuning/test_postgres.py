@@ -14,7 +14,9 @@ SPLIT = SplitConfig(chunk_seconds=5.0)
 
 
 def test_two_workers_share_one_postgres_study(workdir, postgres_url):
-    config = TuneConfig(dataset="borealtc", model="cnn", features="set_2", split=SPLIT, trials=4, epochs=3, threads=1)
+    config = TuneConfig.from_options(
+        dataset="borealtc", model="cnn", features="set_2", split=SPLIT, trials=4, epochs=3, threads=1
+    )
     result = tune(config, workdir=workdir, storage=postgres_url, jobs=2)
     assert optuna.get_all_study_names(postgres_url) == [config.study_name]
     trials = create_study(config, postgres_url).get_trials(deepcopy=False)

@@ -17,7 +17,9 @@ from surfclass.tuning import TuneConfig, tune
 from surfclass.tuning.tuner import LR_RANGE, create_study, open_storage, tuning_dir
 
 #: what `surfclass tune borealtc --model cnn --features set_1 --chunk-seconds 5 --trials 4` asks
-CONFIG = TuneConfig(dataset="borealtc", model="cnn", features="set_1", split=SplitConfig(chunk_seconds=5.0), trials=4)
+CONFIG = TuneConfig.from_options(
+    dataset="borealtc", model="cnn", features="set_1", split=SplitConfig(chunk_seconds=5.0), trials=4
+)
 ARGS = ["tune", "borealtc", "--model", "cnn", "--features", "set_1", "--chunk-seconds", "5", "--trials", "4"]
 LR = optuna.distributions.FloatDistribution(*LR_RANGE, log=True)
 
@@ -46,7 +48,7 @@ def study_with_a_running_trial(storage: str, heartbeat: bool = True) -> optuna.t
 def test_a_rerun_within_the_grace_period_refuses_and_writes_nothing(tmp_path):
     storage = f"sqlite:///{tmp_path / 'studies.db'}"
     running = study_with_a_running_trial(storage)
-    best = tuning_dir(tmp_path, CONFIG.dataset) / f"{CONFIG.study_name}.best.json"
+    best = tuning_dir(tmp_path, CONFIG.train.dataset) / f"{CONFIG.study_name}.best.json"
     result = CliRunner().invoke(app, [*ARGS, "--storage", storage, "--workdir", str(tmp_path)])
     assert result.exit_code == 2, result.output
     (line,) = result.stderr.splitlines()
@@ -75,7 +77,7 @@ def test_the_library_refuses_too(tmp_path):
 
 def test_one_tune_process_per_study_of_a_work_directory(tmp_path):
     storage = f"sqlite:///{tmp_path / 'studies.db'}"
-    lock = tuning_dir(tmp_path, CONFIG.dataset) / f".{CONFIG.study_name}.lock"
+    lock = tuning_dir(tmp_path, CONFIG.train.dataset) / f".{CONFIG.study_name}.lock"
     message = (
         f"study {CONFIG.study_name} is being tuned by another process (pid {os.getpid()}); "
         f"wait for it or use another work directory"

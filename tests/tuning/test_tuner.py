@@ -37,7 +37,8 @@ def trials_of(config, storage):
 
 
 def test_params_stage_reports_every_epoch_and_resumes(workdir):
-    config = TuneConfig(dataset="borealtc", model="cnn", features="set_1", split=SPLIT, trials=4, epochs=4)
+    options = {"dataset": "borealtc", "model": "cnn", "features": "set_1", "split": SPLIT, "trials": 4, "epochs": 4}
+    config = TuneConfig.from_options(**options)
     result = tune(config, workdir=workdir)
     storage = default_storage(config, workdir)
     trials = trials_of(config, storage)
@@ -51,7 +52,7 @@ def test_params_stage_reports_every_epoch_and_resumes(workdir):
     best = json.loads(result.best_path.read_text())
     assert best["params"] == result.best_params and best["study"] == "borealtc-cnn-set_1-paper-params-chunk5s"
     first = [(t.number, t.params) for t in trials]
-    resumed = tune(TuneConfig(**{**config.__dict__, "trials": 6}), workdir=workdir)
+    resumed = tune(TuneConfig.from_options(**{**options, "trials": 6}), workdir=workdir)
     trials = trials_of(config, storage)
     assert resumed.completed + resumed.pruned == 6
     assert [(t.number, t.params) for t in trials[:4]] == first
@@ -61,35 +62,36 @@ def test_params_stage_reports_every_epoch_and_resumes(workdir):
 
 def test_a_study_refuses_another_search_under_its_name(tmp_path):
     storage = f"sqlite:///{tmp_path / 'studies.db'}"
-    config = TuneConfig(dataset="borealtc", model="cnn", features="set_1", split=SPLIT, trials=4, epochs=4)
+    options = {"dataset": "borealtc", "model": "cnn", "features": "set_1", "split": SPLIT, "trials": 4, "epochs": 4}
+    config = TuneConfig.from_options(**options)
     study = create_study(config, storage)
     assert study.user_attrs["surfclass_identity"]["epochs"] == 4
-    assert create_study(TuneConfig(**{**config.__dict__, "trials": 9}), storage).study_name == config.study_name
+    assert create_study(TuneConfig.from_options(**{**options, "trials": 9}), storage).study_name == config.study_name
     with pytest.raises(ConfigError) as error:
-        create_study(TuneConfig(**{**config.__dict__, "epochs": 5, "train_stride": 2, "seed": 3}), storage)
+        create_study(TuneConfig.from_options(**{**options, "epochs": 5, "train_stride": 2, "seed": 3}), storage)
     assert (
         f"study {config.study_name} in {storage} was created with epochs 4 (asked: 5), train_stride 1 (asked: 2)"
         in (str(error.value))
     )
     legacy = optuna.create_study(study_name="borealtc-cnn-set_2-paper-params-chunk5s", storage=storage)
     assert not legacy.user_attrs  # a study from before identities were recorded takes the first one asked
-    adopted = create_study(TuneConfig(**{**config.__dict__, "features": "set_2"}), storage)
+    adopted = create_study(TuneConfig.from_options(**{**options, "features": "set_2"}), storage)
     assert adopted.user_attrs["surfclass_identity"]["features"] == "set_2"
     # another split is another study: its tag is in the name
-    assert TuneConfig(dataset="d", model="cnn", features="f").study_name == "d-cnn-f-paper-params"
-    assert TuneConfig(dataset="d", model="cnn", features="f", split=SplitConfig(seed=7)).study_name == (
+    assert TuneConfig.from_options(dataset="d", model="cnn", features="f").study_name == "d-cnn-f-paper-params"
+    assert TuneConfig.from_options(dataset="d", model="cnn", features="f", split=SplitConfig(seed=7)).study_name == (
         "d-cnn-f-paper-params-seed7"
     )
     # clipped gradients are another search: in the name and the identity, which stays as it was without them
-    clipped = TuneConfig(dataset="d", model="cnn", features="f", grad_clip=6.0)
+    clipped = TuneConfig.from_options(dataset="d", model="cnn", features="f", grad_clip=6.0)
     assert clipped.study_name == "d-cnn-f-paper-params-clip6" and clipped.identity()["grad_clip"] == 6.0
     assert "grad_clip" not in config.identity()
     with pytest.raises(ConfigError, match="grad_clip must be > 0, or unset for no clipping; got 0"):
-        TuneConfig(dataset="d", model="cnn", features="f", grad_clip=0)
+        TuneConfig.from_options(dataset="d", model="cnn", features="f", grad_clip=0)
 
 
 def test_seq_len_stage_searches_around_the_default(workdir):
-    config = TuneConfig(
+    config = TuneConfig.from_options(
         dataset="borealtc", model="rnn", features="set_1", stage="seq_len", split=SPLIT, trials=3, epochs=3
     )
     result = tune(config, workdir=workdir)
@@ -101,7 +103,9 @@ def test_seq_len_stage_searches_around_the_default(workdir):
 
 def test_two_workers_share_one_journal_study(workdir, tmp_path):
     storage = f"journal:{tmp_path / 'study.log'}"
-    config = TuneConfig(dataset="borealtc", model="cnn", features="set_2", split=SPLIT, trials=4, epochs=3, threads=1)
+    config = TuneConfig.from_options(
+        dataset="borealtc", model="cnn", features="set_2", split=SPLIT, trials=4, epochs=3, threads=1
+    )
     result = tune(config, workdir=workdir, storage=storage, jobs=2)
     trials = trials_of(config, storage)
     finished = [t for t in trials if t.state.is_finished()]
@@ -113,7 +117,7 @@ def test_two_workers_share_one_journal_study(workdir, tmp_path):
 @pytest.mark.parametrize("backend", ["sqlite", "postgresql"])
 def test_a_dead_workers_trial_fails_and_runs_again(backend, workdir, tmp_path, request):
     storage = f"sqlite:///{tmp_path / 'study.db'}" if backend == "sqlite" else request.getfixturevalue("postgres_url")
-    config = TuneConfig(
+    config = TuneConfig.from_options(
         dataset="borealtc",
         model="cnn",
         features="set_1",
@@ -145,7 +149,9 @@ def test_a_dead_workers_trial_fails_and_runs_again(backend, workdir, tmp_path, r
 
 def test_running_trials_of_live_workers_count_towards_the_budget(workdir, tmp_path):
     storage = f"sqlite:///{tmp_path / 'study.db'}"
-    config = TuneConfig(dataset="borealtc", model="cnn", features="set_1", split=SPLIT, trials=2, tag="budget")
+    config = TuneConfig.from_options(
+        dataset="borealtc", model="cnn", features="set_1", split=SPLIT, trials=2, tag="budget"
+    )
     study = create_study(config, storage)
     study.add_trial(optuna.create_trial(value=1.0))
     with pytest.warns(UserWarning, match="Heartbeat"):
@@ -173,12 +179,12 @@ def test_tuning_time_counts_complete_and_pruned_trials_only():
 
 def test_bad_stage():
     with pytest.raises(ConfigError, match="unknown stage 'length'"):
-        TuneConfig(dataset="d", model="cnn", features="f", stage="length")
+        TuneConfig.from_options(dataset="d", model="cnn", features="f", stage="length")
 
 
 def test_grace_period_must_outlast_the_heartbeat():
     with pytest.raises(ConfigError, match=r"grace_period \(30 s\) must be longer than heartbeat_interval \(30 s\)"):
-        TuneConfig(dataset="d", model="cnn", features="f", heartbeat_interval=30, grace_period=30)
+        TuneConfig.from_options(dataset="d", model="cnn", features="f", heartbeat_interval=30, grace_period=30)
 
 
 def test_train_reads_a_tuning_result(workdir, tmp_path):
@@ -186,7 +192,7 @@ def test_train_reads_a_tuning_result(workdir, tmp_path):
 
     from surfclass.cli import app
 
-    config = TuneConfig(dataset="borealtc", model="cnn", features="set_1", split=SPLIT, trials=2, epochs=3)
+    config = TuneConfig.from_options(dataset="borealtc", model="cnn", features="set_1", split=SPLIT, trials=2, epochs=3)
     result = tune(config, workdir=workdir, storage=f"sqlite:///{tmp_path / 'studies.db'}")
     args = [
         "train",
@@ -222,7 +228,7 @@ def sampled_lrs(config, storage, trials=9):
     study = create_study(config, storage)
 
     def objective(trial):
-        sample_params(search_space(config.model), trial)
+        sample_params(search_space(config.train.model), trial)
         return trial.suggest_float("lr", *LR_RANGE, log=True)
 
     study.optimize(objective, n_trials=trials)
@@ -234,7 +240,9 @@ def test_a_sobol_design_gives_each_study_its_own_space_filling_start(tmp_path):
 
     storage = f"sqlite:///{tmp_path / 'studies.db'}"
     configs = {
-        (design, features): TuneConfig(dataset="borealtc", model="cnn", features=features, split=SPLIT, design=design)
+        (design, features): TuneConfig.from_options(
+            dataset="borealtc", model="cnn", features=features, split=SPLIT, design=design
+        )
         for design in ("random", "sobol")
         for features in ("set_1", "set_2")
     }
@@ -253,11 +261,13 @@ def test_a_sobol_design_gives_each_study_its_own_space_filling_start(tmp_path):
         and "design" not in configs[("random", "set_1")].identity()
     )
     with pytest.raises(ConfigError, match="unknown design 'grid'; expected one of random, sobol"):
-        TuneConfig(dataset="borealtc", model="cnn", features="set_1", design="grid")
+        TuneConfig.from_options(dataset="borealtc", model="cnn", features="set_1", design="grid")
 
 
 def test_progress_prints_a_line_per_finished_trial(workdir, capsys):
-    config = TuneConfig(dataset="borealtc", model="cnn", features="set_2", split=SPLIT, trials=3, epochs=3, seed=5)
+    config = TuneConfig.from_options(
+        dataset="borealtc", model="cnn", features="set_2", split=SPLIT, trials=3, epochs=3, seed=5
+    )
     tune(config, workdir=workdir, progress=True)
     lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("trial ")]
     assert len(lines) == 3 and lines[-1].endswith("(3/3 finished; best " + lines[-1].split("best ")[1])

@@ -147,6 +147,88 @@ def _time_case(
     return rows
 
 
+#: the parts of a training step `profile_training` times
+PHASES = ("batch", "forward", "backward", "optimizer")
+
+
+def profile_training(
+    prepared: PreparedDataset,
+    cases: tuple[tuple[str, int], ...] = DEFAULT_CASES,
+    models: list[str] | None = None,
+    batch_size: int = 256,
+    threads: int = 2,
+    steps: int = 20,
+    top: int = 5,
+) -> list[dict[str, Any]]:
+    """Where a training step spends its time: per case and model, milliseconds per step in each of `PHASES`
+    (gathering the batch from the windows, forward with the loss, backward, AdamW step), timed over `steps`
+    steps after a warm-up one, and the `top` operators by self CPU time in `torch.profiler` over as many
+    steps again, with their share of the profiled time."""
+    torch.set_num_threads(threads)
+    rows = []
+    for feature_set, seq_len in cases:
+        data = window_data(prepared, feature_set, SplitConfig(), seq_len, roles=("train",))
+        for name in models or list_models():
+            torch.manual_seed(0)
+            model = create_model(name, len(data.features.columns), len(prepared.classes), seq_len)
+            optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
+            batches = endless_batches(data.windows["train"], batch_size)
+            phased = phased_step(model, optimizer, batches)
+            phased()
+            totals = dict.fromkeys(PHASES, 0.0)
+            for _ in range(steps):
+                for phase, seconds in phased().items():
+                    totals[phase] += seconds
+            with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as profiler:
+                for _ in range(steps):
+                    phased()
+            events = profiler.key_averages()
+            profiled = sum(e.self_cpu_time_total for e in events) or 1.0
+            heaviest = sorted(events, key=lambda e: e.self_cpu_time_total, reverse=True)[:top]
+            rows.append(
+                {
+                    "view": data.view.name,
+                    "feature_set": feature_set,
+                    "seq_len": seq_len,
+                    "model": name,
+                    "batch_size": batch_size,
+                    "threads": threads,
+                    "steps": steps,
+                    **{f"{phase}_ms": 1e3 * totals[phase] / steps for phase in PHASES},
+                    "samples_per_s": steps * batch_size / sum(totals.values()),
+                    "top_operators": [
+                        {"name": e.key, "share": e.self_cpu_time_total / profiled, "calls": e.count} for e in heaviest
+                    ],
+                }
+            )
+    return rows
+
+
+def phased_step(
+    model: nn.Module, optimizer: torch.optim.Optimizer, batches: Iterator[tuple[np.ndarray, np.ndarray]]
+) -> Callable[[], dict[str, float]]:
+    """`training_step` cut into `PHASES`: each call trains one batch and returns the seconds of each phase."""
+    loss_fn = nn.CrossEntropyLoss()
+
+    def step() -> dict[str, float]:
+        began = time.perf_counter()
+        x, y = next(batches)
+        inputs, targets = torch.from_numpy(x), torch.from_numpy(y)
+        gathered = time.perf_counter()
+        loss = loss_fn(model(inputs), targets)
+        forward = time.perf_counter()
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        backward = time.perf_counter()
+        optimizer.step()
+        done = time.perf_counter()
+        return dict(
+            zip(PHASES, (gathered - began, forward - gathered, backward - forward, done - backward), strict=True)
+        )
+
+    return step
+
+
 def bench_members(
     prepared: PreparedDataset,
     members: tuple[int, ...] = (1, 4, 8),

@@ -427,7 +427,7 @@ class Reproduction:
     ) -> TuneConfig:
         budget = self.config.budget
         view = self.plan.views[features]
-        return TuneConfig(
+        return TuneConfig.from_options(
             dataset=self.config.dataset,
             model=model,
             features=features,

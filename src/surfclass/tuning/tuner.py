@@ -25,7 +25,7 @@ import socket
 import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -37,11 +37,10 @@ from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.io import write_json_atomic
 from surfclass.locks import exclusive
-from surfclass.models import canonical_name, create_model, default_params, sample_params, search_space
+from surfclass.models import create_model, default_params, sample_params, search_space
 from surfclass.paths import resolve_workdir
 from surfclass.progress import STDERR
-from surfclass.splits import SplitConfig
-from surfclass.training.config import TrainConfig, check_grad_clip
+from surfclass.training.config import TrainConfig
 from surfclass.training.data import scaled_data
 from surfclass.training.fit import FitState, Fitter, fit, pick_device
 
@@ -56,29 +55,39 @@ RETRIES = 2  # how often a trial whose worker died is queued again
 FINISHED = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
 
 
+#: a trial's epoch budget (Hyperband's max resource) unless told otherwise
+TRIAL_EPOCHS = 20
+#: the `TrainConfig` fields every trial takes at their defaults: `lr` and `params` are tuned per trial, and no study
+#: varies the others (neither its name nor its identity records them)
+DEFAULT_TRAINING = (
+    "params",
+    "lr",
+    "weight_decay",
+    "improving_window",
+    "monitor",
+    "label_smoothing",
+    "plateau_factor",
+    "plateau_patience",
+    "min_lr",
+    "ensemble",
+    "log",
+)
+
+
 @dataclass(frozen=True)
 class TuneConfig:
-    """One study: a (dataset, model, feature set, protocol, stage) cell with its budget."""
+    """One study: a (dataset, model, feature set, protocol, stage) cell with its budget.
 
-    dataset: str
-    model: str
-    features: str
+    `train` is how each trial trains: on its split's proxy windows (`seq_len`, for stage params the fixed window
+    length, None: the dataset's; `train_stride`, `resample_train`), `epochs` (the trial's budget, without extension
+    or early stopping: Hyperband prunes), with seed `seed` + the trial's number (`seed` also seeds the samplers).
+    A trial replaces its `seq_len`, `params` and `lr` by the sampled ones."""
+
+    train: TrainConfig
     stage: str = "params"
-    split: SplitConfig = field(default_factory=SplitConfig)
-    seq_len: int | None = None  # stage params: the fixed window length (default: the dataset's)
     trials: int = 80
-    epochs: int = 20
-    batch_size: int = 256
-    train_stride: int = 1
-    #: draw the strided proxy-train windows from a fresh random phase at each epoch
-    resample_train: bool = False
-    #: rescale each step's gradients to at most this L2 norm (None: no clipping)
-    grad_clip: float | None = None
-    seed: int = 0
     #: the first trials' design, see `DESIGNS`
     design: str = "random"
-    threads: int | None = None
-    device: str = "auto"
     #: appended to the study name, so studies of several budgets can share one storage
     tag: str = ""
     #: database storages: seconds between two heartbeats of a running trial
@@ -87,13 +96,12 @@ class TuneConfig:
     grace_period: int = 120
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "model", canonical_name(self.model))  # `gru` tunes the `rnn` study
+        train = self.train
         if self.stage not in STAGES:
             raise ConfigError(f"unknown stage {self.stage!r}; expected one of {', '.join(STAGES)}")
-        for name in ("trials", "epochs", "batch_size", "train_stride", "heartbeat_interval"):
+        for name in ("trials", "heartbeat_interval"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-        check_grad_clip(self.grad_clip)
         if self.design not in DESIGNS:
             raise ConfigError(f"unknown design {self.design!r}; expected one of {', '.join(DESIGNS)}")
         if self.grace_period <= self.heartbeat_interval:
@@ -101,14 +109,35 @@ class TuneConfig:
                 f"grace_period ({self.grace_period} s) must be longer than heartbeat_interval "
                 f"({self.heartbeat_interval} s), or live trials count as dead"
             )
+        if train.extend_epochs or train.early_stopping < train.epochs:
+            raise ConfigError(
+                f"a trial trains its {train.epochs} epochs without extension or early stopping; got extend_epochs "
+                f"{train.extend_epochs} and early_stopping {train.early_stopping} (give 0 and >= epochs)"
+            )
+        defaults = TrainConfig(train.dataset, train.model, train.features)
+        changed = [name for name in DEFAULT_TRAINING if getattr(train, name) != getattr(defaults, name)]
+        if changed:
+            given = ", ".join(f"{name} {getattr(train, name)!r}" for name in changed)
+            raise ConfigError(f"a study trains with the default {', '.join(changed)}, not {given}")
+
+    @classmethod
+    def from_options(cls, **options: Any) -> TuneConfig:
+        """A study from a user's options, where None means "not given": the study's own fields, and the others
+        those of `TrainConfig.from_options` for how each trial trains (`epochs` defaults to `TRIAL_EPOCHS`)."""
+        own = {f.name for f in fields(cls)} - {"train"}
+        given = {key: value for key, value in options.items() if value is not None}
+        training = {"epochs": TRIAL_EPOCHS, **{key: value for key, value in given.items() if key not in own}}
+        train = TrainConfig.from_options(**{"early_stopping": training["epochs"], **training})
+        return cls(train, **{key: value for key, value in given.items() if key in own})
 
     @property
     def study_name(self) -> str:
         """Dataset, model, set, protocol and stage; a split other than the protocol's default adds its tag."""
-        name = f"{self.dataset}-{self.model}-{self.features}-{self.split.protocol}-{self.stage}"
-        name += f"-{self.split.tag}" if self.split.tag else ""
-        name += "-resampled" if self.resample_train else ""
-        name += f"-clip{self.grad_clip:g}" if self.grad_clip is not None else ""
+        train = self.train
+        name = f"{train.dataset}-{train.model}-{train.features}-{train.split.protocol}-{self.stage}"
+        name += f"-{train.split.tag}" if train.split.tag else ""
+        name += "-resampled" if train.resample_train else ""
+        name += f"-clip{train.grad_clip:g}" if train.grad_clip is not None else ""
         name += f"-{self.design}" if self.design != "random" else ""
         return f"{name}-{self.tag}" if self.tag else name
 
@@ -117,12 +146,19 @@ class TuneConfig:
         mix two searches. `trials` may grow (more trials continue the search) and `seed` may differ (each
         machine of a shared study samples with its own). `grad_clip` enters only when set, so studies from
         before that option keep their identity."""
-        kept = ("dataset", "model", "features", "stage", "split", "seq_len", "epochs", "batch_size", "train_stride")
-        raw = {**asdict(self), "split": self.split.to_dict()}
-        identity = {name: value for name, value in raw.items() if name in kept or name == "resample_train"}
+        train = self.train.to_dict()
+        data = ("split", "seq_len", "epochs", "batch_size", "train_stride", "resample_train")
+        identity = {
+            **{name: train[name] for name in ("dataset", "model", "features")},
+            "stage": self.stage,
+            **{name: train[name] for name in data},
+        }
         if self.design != "random":
             identity["design"] = self.design
-        return identity if self.grad_clip is None else {**identity, "grad_clip": self.grad_clip}
+        return identity if self.train.grad_clip is None else {**identity, "grad_clip": self.train.grad_clip}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "train": self.train.to_dict()}
 
 
 @dataclass
@@ -141,7 +177,7 @@ def tuning_dir(workdir: str | Path | None, dataset: str) -> Path:
 
 
 def default_storage(config: TuneConfig, workdir: str | Path | None) -> str:
-    folder = tuning_dir(workdir, config.dataset)
+    folder = tuning_dir(workdir, config.train.dataset)
     folder.mkdir(parents=True, exist_ok=True)
     return f"sqlite:///{(folder / 'studies.db').resolve()}"
 
@@ -192,13 +228,14 @@ def counted_states(storage: str) -> tuple[optuna.trial.TrialState, ...]:
 
 def objective_factory(config: TuneConfig, workdir: str | Path | None, storage: str):
     """The objective of a study: the best proxy-validation loss of one trial's short training."""
-    prepared = PreparedDataset.open(config.dataset, workdir)
-    view_name = prepared.definition.feature_set(config.features).view
-    fixed_seq_len = config.seq_len or prepared.definition.default_seq_len(view_name, config.model)
-    low, high = seq_len_range(prepared, view_name, config.model)
+    train = config.train
+    prepared = PreparedDataset.open(train.dataset, workdir)
+    view_name = prepared.definition.feature_set(train.features).view
+    fixed_seq_len = train.seq_len or prepared.definition.default_seq_len(view_name, train.model)
+    low, high = seq_len_range(prepared, view_name, train.model)
     rate = prepared.manifest["views"][view_name]["rate"]
-    device = pick_device(config.device)
-    scaled = scaled_data(prepared, config.features, config.split, fit_role="proxy_train")  # once per study
+    device = pick_device(train.device)
+    scaled = scaled_data(prepared, train.features, train.split, fit_role="proxy_train")  # once per study
     counted = counted_states(storage)
     worker = f"{socket.gethostname()}:{os.getpid()}"
 
@@ -208,45 +245,35 @@ def objective_factory(config: TuneConfig, workdir: str | Path | None, storage: s
             trial.set_user_attr("surplus", True)
             raise SurplusTrial(f"the study holds {config.trials} trials before trial {trial.number}")
         trial.set_user_attr("worker", worker)
-        if config.threads:
-            torch.set_num_threads(config.threads)
+        if train.threads:
+            torch.set_num_threads(train.threads)
         if config.stage == "seq_len":
-            seq_len = trial.suggest_int("seq_len", low, high)
-            params, lr = default_params(config.model), TrainConfig.lr
+            tuned = {"seq_len": trial.suggest_int("seq_len", low, high), "params": default_params(train.model)}
         else:
-            seq_len = fixed_seq_len
-            params = {**default_params(config.model), **sample_params(search_space(config.model), trial)}
-            lr = trial.suggest_float("lr", *LR_RANGE, log=True)
+            params = {**default_params(train.model), **sample_params(search_space(train.model), trial)}
+            tuned = {"seq_len": fixed_seq_len, "params": params, "lr": trial.suggest_float("lr", *LR_RANGE, log=True)}
+        trial_config = replace(train, **tuned, seed=train.seed + trial.number)
+        seq_len = trial_config.seq_len
         trial.set_user_attr("seq_len", seq_len)
         trial.set_user_attr("seq_seconds", seq_len / rate)
-        proxy_train = scaled.windows("proxy_train", seq_len, config.train_stride, config.resample_train)
-        proxy_val = scaled.windows("proxy_val", seq_len, config.train_stride)
-        torch.manual_seed(config.seed + trial.number)
+        proxy_train = scaled.windows("proxy_train", seq_len, train.train_stride, train.resample_train)
+        proxy_val = scaled.windows("proxy_val", seq_len, train.train_stride)
+        torch.manual_seed(trial_config.seed)
         try:
-            model = create_model(config.model, len(scaled.features.columns), len(prepared.classes), seq_len, **params)
+            model = create_model(
+                train.model, len(scaled.features.columns), len(prepared.classes), seq_len, **trial_config.params
+            )
         except ConfigError as exc:  # e.g. a CNN too deep for the window: not a valid point of the space
             trial.set_user_attr("invalid", str(exc))
             raise optuna.TrialPruned(str(exc)) from None
-        train_config = TrainConfig(
-            dataset=config.dataset,
-            model=config.model,
-            features=config.features,
-            lr=lr,
-            batch_size=config.batch_size,
-            epochs=config.epochs,
-            extend_epochs=0,
-            early_stopping=config.epochs,
-            grad_clip=config.grad_clip,
-            seed=config.seed + trial.number,
-        )
-        fitter = Fitter(model, train_config, device)
+        fitter = Fitter(model, trial_config, device)
 
         def report(record: dict[str, Any]) -> None:
             trial.report(record["val_loss"], record["epoch"])
             if trial.should_prune():
                 raise optuna.TrialPruned(f"pruned at epoch {record['epoch']}")
 
-        state = fit(fitter, proxy_train, proxy_val, FitState(max_epochs=config.epochs), report)
+        state = fit(fitter, proxy_train, proxy_val, FitState(max_epochs=train.epochs), report)
         return state.best_loss
 
     return objective
@@ -321,10 +348,10 @@ def study_sampler(config: TuneConfig, worker: int, held: int) -> optuna.samplers
     """The sampler of one worker on a study: seeded TPE (`random` design), or a Sobol design then TPE seeded
     from the study's own name as well, so that studies of one model start from different points."""
     if config.design == "random":
-        return optuna.samplers.TPESampler(seed=sampler_seed(config.seed, worker, held))
+        return optuna.samplers.TPESampler(seed=sampler_seed(config.train.seed, worker, held))
     name = int.from_bytes(hashlib.sha256(config.study_name.encode()).digest()[:8], "little")
     return SobolThenTPE(
-        sampler_seed(int(np.random.SeedSequence([config.seed, name]).generate_state(1)[0]), worker, held)
+        sampler_seed(int(np.random.SeedSequence([config.train.seed, name]).generate_state(1)[0]), worker, held)
     )
 
 
@@ -338,7 +365,7 @@ def create_study(config: TuneConfig, storage: str, worker: int = 0, held: int | 
         study_name=config.study_name,
         storage=open_storage(storage, config.heartbeat_interval, config.grace_period),
         direction="minimize",
-        pruner=optuna.pruners.HyperbandPruner(min_resource=3, max_resource=config.epochs),
+        pruner=optuna.pruners.HyperbandPruner(min_resource=3, max_resource=config.train.epochs),
         load_if_exists=True,
     )
     held = len(study.get_trials(deepcopy=False)) if held is None else held
@@ -465,7 +492,7 @@ def tune(
     (`check_complete`) rather than reported short.
     """
     storage = storage or default_storage(config, workdir)
-    lock = tuning_dir(workdir, config.dataset) / f".{config.study_name}.lock"
+    lock = tuning_dir(workdir, config.train.dataset) / f".{config.study_name}.lock"
     with exclusive(lock, f"study {config.study_name} is being tuned", "wait for it or use another work directory"):
         return tune_locked(config, workdir, storage, jobs, progress)
 
@@ -500,7 +527,7 @@ def tune_locked(
     result = {
         "study": config.study_name,
         "storage": storage,
-        "config": {**asdict(config), "split": config.split.to_dict()},
+        "config": config.to_dict(),
         "best_value": best.value,
         "best_trial": best.number,
         "seq_len": best.user_attrs["seq_len"],
@@ -509,6 +536,6 @@ def tune_locked(
         "completed": states.count(optuna.trial.TrialState.COMPLETE),
         "pruned": states.count(optuna.trial.TrialState.PRUNED),
     }
-    path = tuning_dir(workdir, config.dataset) / f"{config.study_name}.best.json"
+    path = tuning_dir(workdir, config.train.dataset) / f"{config.study_name}.best.json"
     write_json_atomic(path, result)
     return TuneResult(config.study_name, storage, params, best.value, result["completed"], result["pruned"], path)
