@@ -333,6 +333,12 @@ def read_params(path: Path | None) -> dict[str, Any]:
     return raw
 
 
+def read_point(path: Path) -> dict[str, Any]:
+    """The sampled parameters of a tuning result (`<study>.best.json`: its `params`), or a plain mapping."""
+    raw = read_mapping(path, "parameters", "expected a mapping of parameter names to values")
+    return dict(raw["params"]) if isinstance(raw.get("params"), dict) else raw
+
+
 @app.command("train")
 @reports_errors
 def train_command(
@@ -484,6 +490,10 @@ def tune_command(
             metavar=DESIGN_CHOICES, help="First trials: TPE's seeded random start, or a Sobol design seeded per study."
         ),
     ] = "random",
+    warm_start: Annotated[
+        list[Path] | None,
+        typer.Option(help="A `<study>.best.json` (or a mapping of parameters) a new study tries first (repeatable)."),
+    ] = None,
     storage: Annotated[str | None, typer.Option(help="Optuna storage URL, or journal:FILE.")] = None,
     jobs: Annotated[int, typer.Option(help="Worker processes on the study.")] = 1,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads per worker.")] = None,
@@ -515,6 +525,7 @@ def tune_command(
         grad_clip=grad_clip,
         seed=seed,
         design=design,
+        warm_start=tuple(read_point(path) for path in warm_start or ()),
         threads=threads,
     )
     result = tune(config, workdir=workdir, storage=storage, jobs=jobs, progress=not as_json)

@@ -5,6 +5,7 @@ import json
 import shutil
 from dataclasses import replace
 
+import optuna
 import pytest
 from typer.testing import CliRunner
 
@@ -125,6 +126,21 @@ def test_a_clipping_budget_tunes_and_trains_with_clipped_gradients_and_shares_th
     assert reproduction.cell_path("paper", "gbm", "set_1").parts[-4] == TINY.key
     header = write_report(reproduction, tmp_path)["md"].read_text()
     assert "batch 256, gradients clipped to an L2 norm of 0.5;" in header
+
+
+def test_a_warm_starting_budget_starts_each_set_from_the_best_points_of_the_sets_before_it(workdir):
+    warm = replace(TINY, warm_start=True)
+    assert warm.key != TINY.key and replace(warm, warm_start=False).key == TINY.key
+    assert warm.for_tuning() == warm and warm.for_baselines() == TINY
+    config = replace(finished_config(), budget=warm, protocols=("paper",), models=("cnn",), seeds=1)
+    reproduction = reproduce(replace(config, feature_sets=("set_1", "set_2", "set_3")), workdir)
+    set_1, set_2, set_3 = reproduction.cell_records()
+    assert set_1["tuning"]["study"].endswith(f"-params-chunk4s-{warm.key}")  # the first set of its view: cold
+    assert set_2["tuning"]["study"].endswith(f"-params-chunk4s-warm1-{warm.key}")
+    assert set_3["tuning"]["study"].endswith(f"-params-chunk4s-warm2-{warm.key}")
+    storage = set_3["tuning"]["storage"]
+    first_trials = optuna.load_study(study_name=set_3["tuning"]["study"], storage=storage).trials[:2]
+    assert [t.params for t in first_trials] == [{**r["params"], "lr": r["lr"]} for r in (set_1, set_2)]
 
 
 def test_another_split_keeps_its_own_records(finished, workdir):

@@ -286,3 +286,32 @@ def test_quiet_leaves_only_the_result(workdir, monkeypatch, tmp_path):
     assert quiet.stderr == "" and "best parameters written" in quiet.stdout
     loud = CliRunner().invoke(app, [*args, "--storage", f"sqlite:///{tmp_path / 'loud.db'}"])  # a new study
     assert loud.exit_code == 0 and re.search(r"^trial 1 .*\(2/2 finished", loud.stderr, re.MULTILINE), loud.stderr
+
+
+QUICK_SET_1 = {"dataset": "borealtc", "model": "cnn", "features": "set_1", "split": SPLIT, "trials": 2, "epochs": 3}
+
+
+def test_a_warm_started_study_tries_its_points_first_and_only_when_new(workdir):
+    best = tune(TuneConfig.from_options(**QUICK_SET_1), workdir=workdir)
+    points = (best.best_params, {**best.best_params, "lr": 1e-3})
+    options = {"dataset": "borealtc", "model": "cnn", "features": "set_2", "split": SPLIT, "epochs": 3}
+    config = TuneConfig.from_options(**options, trials=3, warm_start=points)
+    assert config.study_name == "borealtc-cnn-set_2-paper-params-chunk5s-warm2"
+    assert config.identity()["warm_start"] == list(points)
+    assert "warm_start" not in TuneConfig.from_options(**options).identity()
+    tune(config, workdir=workdir)
+    trials = trials_of(config, default_storage(config, workdir))
+    assert [t.params for t in trials[:2]] == list(points) and trials[2].params not in points
+    tune(TuneConfig.from_options(**options, trials=4, warm_start=points), workdir=workdir)  # continued: no re-enqueue
+    assert len(trials_of(config, default_storage(config, workdir))) == 4
+
+
+def test_tune_cli_reads_warm_start_points_from_a_tuning_result(workdir):
+    first = tune(TuneConfig.from_options(**QUICK_SET_1), workdir=workdir)
+    args = ["tune", "borealtc", "--model", "cnn", "--features", "set_3", "--chunk-seconds", "5", "--trials", "1"]
+    result = CliRunner().invoke(
+        app, [*args, "--epochs", "3", "--warm-start", str(first.best_path), "--workdir", str(workdir), "--json"]
+    )
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["study"].endswith("-chunk5s-warm1") and summary["best_params"] == first.best_params

@@ -43,6 +43,9 @@ class Budget:
     ensemble: int = 1
     #: how every study draws its first trials (`surfclass.tuning.tuner.DESIGNS`): `random` or `sobol`
     tuning_design: str = "random"
+    #: each set's stage-2 study starts from the best points of the sets before it on its view (same protocol,
+    #: model and test fold), enqueued as its first trials
+    warm_start: bool = False
 
     def __post_init__(self) -> None:
         check_monitor(self.monitor)
@@ -61,8 +64,8 @@ class Budget:
     def key(self) -> str:
         """Name plus a hash of the numbers: records of an edited budget are never mixed with the old ones.
 
-        `resample_train`, `monitor`, `grad_clip`, `ensemble` and `tuning_design` enter the hash only when not
-        at their defaults, so budgets from before those options keep their keys."""
+        `resample_train`, `monitor`, `grad_clip`, `ensemble`, `tuning_design` and `warm_start` enter the hash only
+        when not at their defaults, so budgets from before those options keep their keys."""
         numbers = self.to_dict()
         if not self.resample_train:
             del numbers["resample_train"]
@@ -74,6 +77,8 @@ class Budget:
             del numbers["ensemble"]
         if self.tuning_design == "random":
             del numbers["tuning_design"]
+        if not self.warm_start:
+            del numbers["warm_start"]
         return f"{self.name}-{sha256_json(numbers)[:8]}"
 
     def for_tuning(self) -> Budget:
@@ -85,7 +90,13 @@ class Budget:
         """The budget whose baseline cells this one shares: baselines neither resample, monitor, clip nor
         form ensembles, and do not tune."""
         return replace(
-            self, resample_train=False, monitor=DEFAULT_MONITOR, grad_clip=None, ensemble=1, tuning_design="random"
+            self,
+            resample_train=False,
+            monitor=DEFAULT_MONITOR,
+            grad_clip=None,
+            ensemble=1,
+            tuning_design="random",
+            warm_start=False,
         )
 
 

@@ -441,9 +441,29 @@ class Reproduction:
             resample_train=budget.resample_train,
             grad_clip=budget.grad_clip,
             design=budget.tuning_design,
+            warm_start=self.warm_points(protocol, model, features, fold) if stage == "params" else (),
             threads=self.config.threads,
             tag=budget.for_tuning().key,
         )
+
+    def warm_points(self, protocol: str, model: str, features: str, fold: int | None) -> tuple[dict[str, Any], ...]:
+        """With the budget's `warm_start`: the best stage-2 points (hyper-parameters and lr) of the sets before
+        `features` on its view, same protocol, model and test fold, whose cells are finished. The sets of a view
+        are one chain, computed in table order, so a set always starts from the same points."""
+        if not self.config.budget.warm_start:
+            return ()
+        view = self.plan.views[features]
+        earlier = [s for s in self.plan.sets[: self.plan.sets.index(features)] if self.plan.views[s] == view]
+        points = []
+        for other in earlier:
+            path = self.cell_path(protocol, model, other)
+            if not path.is_file():
+                continue
+            record = read_record(path, "params", "lr")
+            if fold is not None:
+                record = next(f for f in read_record(path, "folds")["folds"] if f["fold"] == fold)
+            points.append({**record["params"], "lr": record["lr"]})
+        return tuple(points)
 
     def run_study(self, tune_config: TuneConfig, protocol: str, fold: int | None = None) -> dict[str, Any]:
         storage = self.storage(protocol, fold)

@@ -88,6 +88,8 @@ class TuneConfig:
     trials: int = 80
     #: the first trials' design, see `DESIGNS`
     design: str = "random"
+    #: points (sampled parameter names → values) a new study tries first, e.g. the best of related studies
+    warm_start: tuple[dict[str, Any], ...] = ()
     #: appended to the study name, so studies of several budgets can share one storage
     tag: str = ""
     #: database storages: seconds between two heartbeats of a running trial
@@ -139,6 +141,7 @@ class TuneConfig:
         name += "-resampled" if train.resample_train else ""
         name += f"-clip{train.grad_clip:g}" if train.grad_clip is not None else ""
         name += f"-{self.design}" if self.design != "random" else ""
+        name += f"-warm{len(self.warm_start)}" if self.warm_start else ""
         return f"{name}-{self.tag}" if self.tag else name
 
     def identity(self) -> dict[str, Any]:
@@ -155,6 +158,8 @@ class TuneConfig:
         }
         if self.design != "random":
             identity["design"] = self.design
+        if self.warm_start:
+            identity["warm_start"] = list(self.warm_start)
         return identity if self.train.grad_clip is None else {**identity, "grad_clip": self.train.grad_clip}
 
     def to_dict(self) -> dict[str, Any]:
@@ -502,7 +507,11 @@ def tune_locked(
 ) -> TuneResult:
     """`tune` once this process holds the study's lock."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    held = len(create_study(config, storage).get_trials(deepcopy=False))  # create once before the workers race to it
+    study = create_study(config, storage)  # created once, before the workers race to it
+    held = len(study.get_trials(deepcopy=False))
+    if not held:
+        for point in config.warm_start:
+            study.enqueue_trial(point)
     if jobs <= 1:
         run_worker(config, storage, workdir, held=held, progress=progress)
     else:
