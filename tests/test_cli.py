@@ -168,3 +168,31 @@ def test_help_lists_the_choices_the_library_accepts():
     assert "[default: 150]" in train  # escaped, not eaten as markup
     assert "{seq_len|params}" in run("tune", "--help", **wide).output
     assert "{" + "|".join(PROTOCOLS) + "}" in run("reproduce", "--help", **wide).output
+
+
+def test_cli_defaults_are_the_librarys_defaults():
+    import dataclasses
+
+    import typer
+
+    from surfclass.splits import SplitConfig
+    from surfclass.training.config import TrainConfig
+    from surfclass.tuning.tuner import TRIAL_EPOCHS, TuneConfig
+
+    def defaults(cls):
+        return {f.name: f.default for f in dataclasses.fields(cls) if f.default is not dataclasses.MISSING}
+
+    split = {**defaults(SplitConfig), "split_seed": SplitConfig().seed}
+    library = {
+        "train": {**split, **defaults(TrainConfig)},  # --seed seeds the training, --split-seed the split
+        "tune": {**split, **defaults(TrainConfig), **defaults(TuneConfig), "epochs": TRIAL_EPOCHS},
+        "split": {**defaults(SplitConfig)},
+    }
+    commands = typer.main.get_command(app).commands
+    compared = 0
+    for name, known in library.items():
+        for param in commands[name].params:
+            if param.name in known and param.default is not None and param.name != "as_json":
+                assert param.default == known[param.name], (name, param.name)
+                compared += 1
+    assert compared >= 20
