@@ -319,24 +319,18 @@ def split_command(
         )
 
 
-def read_params(path: Path | None) -> dict[str, Any]:
-    """Hyper-parameters from JSON/YAML: a plain mapping, or a tuning result (`<study>.best.json`).
+def read_params(path: Path | None, window: bool = True) -> dict[str, Any]:
+    """Hyper-parameters from JSON/YAML: a plain mapping, or a tuning result (`<study>.best.json`: its sampled
+    `params`, plus with `window` the `seq_len` it was tuned with).
 
-    Besides model parameters it may hold lr, weight_decay, batch_size and seq_len (a tuning result
-    carries the window length it was tuned with).
+    Besides model parameters it may hold lr, weight_decay, batch_size and seq_len.
     """
     if path is None:
         return {}
     raw = read_mapping(path, "parameters", "expected a mapping of parameter names to values")
-    if isinstance(raw.get("params"), dict):  # a tuning result
-        return {**raw["params"], **({"seq_len": raw["seq_len"]} if "seq_len" in raw else {})}
-    return raw
-
-
-def read_point(path: Path) -> dict[str, Any]:
-    """The sampled parameters of a tuning result (`<study>.best.json`: its `params`), or a plain mapping."""
-    raw = read_mapping(path, "parameters", "expected a mapping of parameter names to values")
-    return dict(raw["params"]) if isinstance(raw.get("params"), dict) else raw
+    if not isinstance(raw.get("params"), dict):
+        return raw
+    return {**raw["params"], **({"seq_len": raw["seq_len"]} if window and "seq_len" in raw else {})}
 
 
 @app.command("train")
@@ -525,7 +519,7 @@ def tune_command(
         grad_clip=grad_clip,
         seed=seed,
         design=design,
-        warm_start=tuple(read_point(path) for path in warm_start or ()),
+        warm_start=tuple(read_params(path, window=False) for path in warm_start or ()),
         threads=threads,
     )
     result = tune(config, workdir=workdir, storage=storage, jobs=jobs, progress=not as_json)
