@@ -39,7 +39,9 @@ def choices(*names: str) -> str:
     return "{" + "|".join(names) + "}"
 
 
-DEEP_CHOICES = choices("gru", "cnn", "transformer", "mamba")
+#: the deep models by the names users give them (`gru` is registered as `rnn`)
+DEEP_NAMES = ("gru", "cnn", "transformer", "mamba")
+DEEP_CHOICES = choices(*DEEP_NAMES)
 #: values of library constants that live beside PyTorch (`training.config.MONITORS`, `tuning.tuner.STAGES`
 #: and `DESIGNS`), repeated here so that `--help` imports no PyTorch; a test keeps them equal
 MONITOR_CHOICES = choices("val_loss", "val_accuracy")
@@ -53,7 +55,7 @@ ModelOption = Annotated[str, typer.Option(metavar=DEEP_CHOICES, help="The model 
 TrainModelOption = Annotated[
     str,
     typer.Option(
-        metavar=choices("gru", "cnn", "transformer", "mamba", *BASELINES),
+        metavar=choices(*DEEP_NAMES, *BASELINES),
         help="A deep model (gru is also called rnn) or a classical baseline.",
     ),
 ]
@@ -333,6 +335,18 @@ def read_params(path: Path | None, window: bool = True) -> dict[str, Any]:
     return {**raw["params"], **({"seq_len": raw["seq_len"]} if window and "seq_len" in raw else {})}
 
 
+def read_point(path: Path, model: str, stage: str) -> dict[str, Any]:
+    """A warm-start point of a study from a parameter file (see `read_params`), checked for the study."""
+    from surfclass.tuning.tuner import check_point
+
+    point = read_params(path, window=False)
+    try:
+        check_point(point, model, stage)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    return point
+
+
 @app.command("train")
 @reports_errors
 def train_command(
@@ -519,7 +533,7 @@ def tune_command(
         grad_clip=grad_clip,
         seed=seed,
         design=design,
-        warm_start=tuple(read_params(path, window=False) for path in warm_start or ()),
+        warm_start=tuple(read_point(path, model, stage) for path in warm_start or ()),
         threads=threads,
     )
     result = tune(config, workdir=workdir, storage=storage, jobs=jobs, progress=not as_json)
@@ -1006,6 +1020,10 @@ def bench_train_command(
     batch_sizes = int_list("--batch-size", batch_size)
     sizes = int_list("--members", members)
     if profile:
+        if sizes or after_minirocket or len(batch_sizes or ()) > 1:
+            raise ConfigError(
+                "--profile times one batch size; it does not combine with --members or --after-minirocket"
+            )
         rows = profile_training(
             PreparedDataset.open(dataset, workdir),
             models=model_names,

@@ -132,23 +132,34 @@ def test_bench_windows_warms_up_and_reports_min_and_median(workdir):
     )
 
 
-def test_a_phased_step_trains_exactly_as_the_plain_step(workdir):
+def test_a_phased_step_trains_exactly_as_a_plain_step(workdir):
     import torch
 
-    from surfclass.bench.train import PHASES, endless_batches, phased_step, training_step
+    from surfclass.bench.train import PHASES, endless_batches, phased_step
+
+    def plain_step(model, optimizer, batches):  # the reference: forward, loss, backward, step
+        def step():
+            x, y = next(batches)
+            loss = torch.nn.functional.cross_entropy(model(torch.from_numpy(x)), torch.from_numpy(y))
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            return {}, len(y)
+
+        return step
 
     prepared = PreparedDataset.open("borealtc", workdir)
     data = window_data(prepared, "set_1", SplitConfig(), 8, roles=("train",))
-    trained = []
-    for make_step in (training_step, phased_step):
+    trained, results = [], {}
+    for make_step in (plain_step, phased_step):
         torch.manual_seed(0)
         model = create_model("cnn", len(data.features.columns), len(prepared.classes), 8)
-        step = make_step(
-            model, torch.optim.AdamW(model.parameters(), lr=1e-3), endless_batches(data.windows["train"], 16)
-        )
-        results = [step() for _ in range(3)]
+        optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
+        step = make_step(model, optimizer, endless_batches(data.windows["train"], 16))
+        results[make_step] = [step() for _ in range(3)]
         trained.append(torch.cat([p.detach().flatten() for p in model.parameters()]))
-    assert all(set(r) == set(PHASES) and min(r.values()) >= 0 for r in results)
+    phased = results[phased_step]
+    assert all(set(r) == set(PHASES) and min(r.values()) >= 0 and n == 16 for r, n in phased)
     assert torch.equal(trained[0], trained[1])
 
 

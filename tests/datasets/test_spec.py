@@ -2,6 +2,7 @@
 
 import copy
 import importlib.util
+import json
 import re
 from pathlib import Path
 
@@ -288,20 +289,42 @@ def test_a_new_feature_set_keeps_the_fingerprint_splits_and_bundles(tmp_path):
     )  # fmt: skip
     run = train(config, workdir=work, progress=False).path
     spec["feature_sets"]["speeds"] = {"view": "motors", "columns": ["velL", "velR"]}
-    spec["views"]["motors"]["window_seconds"] = 2.5
+    spec["title"] = "renamed"
     updated = prepare_spec(tmp_path, spec)
     assert updated.status == "updated" and updated.manifest["fingerprint"] == first.manifest["fingerprint"]
-    assert updated.manifest["views"] == first.manifest["views"]  # the same files, not rebuilt
+    assert updated.manifest["views"] == first.manifest["views"] and updated.manifest["title"] == "renamed"
     again = PreparedDataset.open("fixture-robot", work)
     assert again.definition.feature_set("speeds").columns == ("velL", "velR")
-    assert again.definition.default_seq_len("motors", "cnn") == 50  # 2.5 s at 20 Hz
-    assert again.definition.default_seq_len("imu", "cnn") == 50  # 1 s at 50 Hz, the default
     assert get_split(again, "motors", SplitConfig(chunk_seconds=2.0)).key == split.key
     assert evaluate_bundle(run, workdir=work)["windows"] > 0  # the bundle's data is still this data
     assert prepare_spec(tmp_path, spec).status == "up-to-date"
+    # a default window gives meaning to the runs and studies that take it: changing it is other data
+    spec["views"]["motors"]["window_seconds"] = 2.5
+    rebuilt = prepare_spec(tmp_path, spec)
+    assert rebuilt.status == "prepared" and rebuilt.manifest["fingerprint"] != first.manifest["fingerprint"]
+    definition = PreparedDataset.open("fixture-robot", work).definition
+    assert definition.default_seq_len("motors", "cnn") == 50  # 2.5 s at 20 Hz
+    assert definition.default_seq_len("imu", "cnn") == 50  # 1 s at 50 Hz, the default
 
 
-def test_a_feature_set_naming_a_missing_column_is_refused_before_anything_is_written(tmp_path):
+def test_data_prepared_under_an_older_fingerprint_keeps_it_while_its_data_is_the_same(tmp_path):
+    source = write_robot_logs(tmp_path / "logs", runs=2, seconds=6.0)
+    spec = robot_spec(source=source)
+    result = prepare_spec(tmp_path, spec)
+    manifest_path = result.path / "manifest.json"
+    legacy = {**result.manifest, "fingerprint": "f" * 64}  # as an earlier formula computed it
+    manifest_path.write_text(json.dumps(legacy))
+    assert prepare_spec(tmp_path, spec).status == "up-to-date"
+    spec["feature_sets"]["speeds"] = {"view": "motors", "columns": ["velL", "velR"]}
+    assert prepare_spec(tmp_path, spec).manifest["fingerprint"] == "f" * 64
+    motors = motors_of_first_run(source)
+    motors.loc[3, "I_left"] += 1.0
+    motors.to_csv(source / "carpet" / "2024-05-01_0" / "motors.csv", index=False)
+    changed = prepare_spec(tmp_path, spec)
+    assert changed.status == "prepared" and changed.manifest["fingerprint"] != "f" * 64
+
+
+def test_a_feature_set_naming_a_missing_column_is_refused_with_the_columns_the_view_has(tmp_path):
     from surfclass.datasets.store import check_feature_sets
 
     source = write_robot_logs(tmp_path / "logs", runs=2, seconds=6.0)
@@ -575,3 +598,22 @@ def test_an_exclude_that_matches_no_label_is_an_error_listing_the_labels(tmp_pat
     source = write_robot_logs(tmp_path / "logs", runs=1, seconds=4)
     with pytest.raises(DataError, match=r"exclude lists 'Tile', which no run has; the labels found are carpet, tile"):
         prepare_spec(tmp_path, {**robot_spec(source=source), "exclude": ["Tile"]})
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ({"grid": 2.0}, "window_seconds names unknown view 'grid'; views: pro, imu"),
+        ({"imu": 0}, "window_seconds.imu must be a positive number of seconds, got 0"),
+        ({"imu": "2 s"}, "window_seconds.imu must be a positive number of seconds, got '2 s'"),
+        (3, "window_seconds must map views to seconds, got 3"),
+    ],
+)
+def test_a_definitions_window_seconds_is_checked(value, message):
+    from surfclass.datasets.definition import parse_definition
+    from surfclass.datasets.store import definition_record
+
+    record = {**definition_record(get_dataset("borealtc")), "window_seconds": value}
+    with pytest.raises(ConfigError, match=re.escape(f"manifest.json: {message}")):
+        parse_definition(record, "manifest.json")
+    assert parse_definition({**record, "window_seconds": {"imu": 2}}, "x").default_seq_len("imu", "cnn") != 200

@@ -131,13 +131,13 @@ def test_a_clipping_budget_tunes_and_trains_with_clipped_gradients_and_shares_th
 def test_a_warm_starting_budget_starts_each_set_from_the_best_points_of_the_sets_before_it(workdir):
     warm = replace(TINY, warm_start=True)
     assert warm.key != TINY.key and replace(warm, warm_start=False).key == TINY.key
-    assert warm.for_tuning() == warm and warm.for_baselines() == TINY
+    assert warm.for_tuning() == TINY and warm.for_baselines() == TINY
     config = replace(finished_config(), budget=warm, protocols=("paper",), models=("cnn",), seeds=1)
     reproduction = reproduce(replace(config, feature_sets=("set_1", "set_2", "set_3")), workdir)
     set_1, set_2, set_3 = reproduction.cell_records()
-    assert set_1["tuning"]["study"].endswith(f"-params-chunk4s-{warm.key}")  # the first set of its view: cold
-    assert set_2["tuning"]["study"].endswith(f"-params-chunk4s-warm1-{warm.key}")
-    assert set_3["tuning"]["study"].endswith(f"-params-chunk4s-warm2-{warm.key}")
+    assert set_1["tuning"]["study"].endswith(f"-params-chunk4s-{TINY.key}")  # the first set of its view: cold
+    assert set_2["tuning"]["study"].endswith(f"-params-chunk4s-warm1-{TINY.key}")
+    assert set_3["tuning"]["study"].endswith(f"-params-chunk4s-warm2-{TINY.key}")
     storage = set_3["tuning"]["storage"]
     first_trials = optuna.load_study(study_name=set_3["tuning"]["study"], storage=storage).trials[:2]
     assert [t.params for t in first_trials] == [{**r["params"], "lr": r["lr"]} for r in (set_1, set_2)]

@@ -6,7 +6,6 @@ import sys
 from dataclasses import replace
 
 import pytest
-from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 from typer.testing import CliRunner
 
 from surfclass.cli import app
@@ -16,6 +15,10 @@ from surfclass.training import TrainConfig, train
 from surfclass.training.crossval import cross_validate
 from surfclass.training.trainer import TENSORBOARD_DIR, epoch_log, member_dir, run_directory
 from tests.datasets.borealtc_fixtures import prepared_borealtc_fixture
+
+EventAccumulator = pytest.importorskip(
+    "tensorboard.backend.event_processing.event_accumulator", reason="the tensorboard extra is not installed"
+).EventAccumulator
 
 CONFIG = TrainConfig(
     dataset="borealtc",

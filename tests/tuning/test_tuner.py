@@ -288,7 +288,7 @@ def test_quiet_leaves_only_the_result(workdir, monkeypatch, tmp_path):
     assert loud.exit_code == 0 and re.search(r"^trial 1 .*\(2/2 finished", loud.stderr, re.MULTILINE), loud.stderr
 
 
-QUICK_SET_1 = {"dataset": "borealtc", "model": "cnn", "features": "set_1", "split": SPLIT, "trials": 2, "epochs": 3}
+QUICK_SET_1 = {"dataset": "borealtc", "model": "cnn", "features": "set_1", "split": SPLIT, "trials": 2, "epochs": 4}
 
 
 def test_a_warm_started_study_tries_its_points_first_and_only_when_new(workdir):

@@ -38,16 +38,7 @@ def bench_train(
     over the first timing's.
     """
     torch.set_num_threads(threads)
-    cases_data = []
-    for feature_set, seq_len in cases:
-        data = window_data(prepared, feature_set, SplitConfig(), seq_len, roles=("train",))
-        count = len(data.windows["train"])
-        if count < 2 * max(batch_sizes):
-            raise ConfigError(
-                f"{prepared.name} {feature_set}: {count} training windows of {seq_len} rows make fewer than two"
-                f" batches of {max(batch_sizes)} (the first step only warms up); use a smaller batch size"
-            )
-        cases_data.append((feature_set, data))
+    cases_data = [(s, training_windows(prepared, s, seq_len, max(batch_sizes))) for s, seq_len in cases]
 
     def time_cases() -> list[dict[str, Any]]:
         return [
@@ -65,6 +56,18 @@ def bench_train(
         before.update(phase="before minirocket")
         row.update(phase="after minirocket", numba_layer=layer, ratio=row["samples_per_s"] / before["samples_per_s"])
     return rows + after
+
+
+def training_windows(prepared: PreparedDataset, feature_set: str, seq_len: int, batch_size: int) -> WindowData:
+    """The training windows of a case, refused when they do not fill two batches (the first step only warms up)."""
+    data = window_data(prepared, feature_set, SplitConfig(), seq_len, roles=("train",))
+    count = len(data.windows["train"])
+    if count < 2 * batch_size:
+        raise ConfigError(
+            f"{prepared.name} {feature_set}: {count} training windows of {seq_len} rows make fewer than two"
+            f" batches of {batch_size} (the first step only warms up); use a smaller batch size"
+        )
+    return data
 
 
 def _fit_minirocket(data: WindowData, threads: int) -> str:
@@ -99,17 +102,8 @@ def training_step(
     model: nn.Module, optimizer: torch.optim.Optimizer, batches: Iterator[tuple[np.ndarray, np.ndarray]]
 ) -> Callable[[], int]:
     """One training step (forward, cross-entropy, backward, optimizer step) on the next batch; returns its size."""
-    loss_fn = nn.CrossEntropyLoss()
-
-    def step() -> int:
-        x, y = next(batches)
-        loss = loss_fn(model(torch.from_numpy(x)), torch.from_numpy(y))
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
-        return len(y)
-
-    return step
+    phased = phased_step(model, optimizer, batches)
+    return lambda: phased()[1]
 
 
 def _time_case(
@@ -167,7 +161,7 @@ def profile_training(
     torch.set_num_threads(threads)
     rows = []
     for feature_set, seq_len in cases:
-        data = window_data(prepared, feature_set, SplitConfig(), seq_len, roles=("train",))
+        data = training_windows(prepared, feature_set, seq_len, batch_size)
         for name in models or list_models():
             torch.manual_seed(0)
             model = create_model(name, len(data.features.columns), len(prepared.classes), seq_len)
@@ -177,7 +171,7 @@ def profile_training(
             phased()
             totals = dict.fromkeys(PHASES, 0.0)
             for _ in range(steps):
-                for phase, seconds in phased().items():
+                for phase, seconds in phased()[0].items():
                     totals[phase] += seconds
             with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as profiler:
                 for _ in range(steps):
@@ -206,11 +200,12 @@ def profile_training(
 
 def phased_step(
     model: nn.Module, optimizer: torch.optim.Optimizer, batches: Iterator[tuple[np.ndarray, np.ndarray]]
-) -> Callable[[], dict[str, float]]:
-    """`training_step` cut into `PHASES`: each call trains one batch and returns the seconds of each phase."""
+) -> Callable[[], tuple[dict[str, float], int]]:
+    """A training step cut into `PHASES`: each call trains one batch and returns the seconds of each phase and
+    the batch size."""
     loss_fn = nn.CrossEntropyLoss()
 
-    def step() -> dict[str, float]:
+    def step() -> tuple[dict[str, float], int]:
         began = time.perf_counter()
         x, y = next(batches)
         inputs, targets = torch.from_numpy(x), torch.from_numpy(y)
@@ -222,9 +217,8 @@ def phased_step(
         backward = time.perf_counter()
         optimizer.step()
         done = time.perf_counter()
-        return dict(
-            zip(PHASES, (gathered - began, forward - gathered, backward - forward, done - backward), strict=True)
-        )
+        seconds = (gathered - began, forward - gathered, backward - forward, done - backward)
+        return dict(zip(PHASES, seconds, strict=True)), len(y)
 
     return step
 

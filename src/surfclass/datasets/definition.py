@@ -37,6 +37,10 @@ class Constant:
     source: str
 
 
+#: a view's default window, in seconds, for the models its dataset gives no window length
+DEFAULT_WINDOW_SECONDS = 1.0
+
+
 @dataclass(frozen=True)
 class DatasetDefinition:
     """Everything a loader and the downstream pipeline need to know about a dataset."""
@@ -55,7 +59,8 @@ class DatasetDefinition:
     loader_options: dict[str, Any] = field(default_factory=dict)
     #: default window length in rows, by view and model name
     seq_len: dict[str, dict[str, int]] = field(default_factory=dict)
-    #: default window length in seconds, by view, for the models `seq_len` does not list (else 1 s)
+    #: default window length in seconds, by view, for the models `seq_len` does not list (else
+    #: `DEFAULT_WINDOW_SECONDS`)
     window_seconds: dict[str, float] = field(default_factory=dict)
     #: where and how `surfclass fetch` downloads the source files (see surfclass.datasets.fetch)
     fetch: dict[str, Any] = field(default_factory=dict)
@@ -79,7 +84,7 @@ class DatasetDefinition:
         the view's `window_seconds` (default 1 s) at its rate, at least one row."""
         if model in self.seq_len.get(view, {}):
             return int(self.seq_len[view][model])
-        return max(1, round(self.window_seconds.get(view, 1.0) * self.views[view].rate))
+        return max(1, round(self.window_seconds.get(view, DEFAULT_WINDOW_SECONDS) * self.views[view].rate))
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -149,10 +154,24 @@ def parse_definition(raw: dict[str, Any], origin: str) -> DatasetDefinition:
         seq_len={
             view: {m: int(n) for m, n in per_model.items()} for view, per_model in (raw.get("seq_len") or {}).items()
         },
-        window_seconds={view: float(seconds) for view, seconds in (raw.get("window_seconds") or {}).items()},
+        window_seconds=window_seconds(raw.get("window_seconds"), views, origin),
         fetch=dict(raw.get("fetch") or {}),
         generate=dict(raw.get("generate") or {}),
     )
+
+
+def window_seconds(raw: Any, views: dict[str, ViewSpec], origin: str) -> dict[str, float]:
+    """A definition's `window_seconds`: positive seconds by known view."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{origin}: window_seconds must map views to seconds, got {raw!r}")
+    for view, seconds in raw.items():
+        if view not in views:
+            raise ConfigError(f"{origin}: window_seconds names unknown view {view!r}; views: {', '.join(views)}")
+        if isinstance(seconds, bool) or not isinstance(seconds, int | float) or not 0 < seconds < float("inf"):
+            raise ConfigError(f"{origin}: window_seconds.{view} must be a positive number of seconds, got {seconds!r}")
+    return {view: float(seconds) for view, seconds in raw.items()}
 
 
 def builtin_definitions() -> dict[str, DatasetDefinition]:

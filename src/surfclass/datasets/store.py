@@ -55,8 +55,9 @@ def definition_record(definition: DatasetDefinition) -> dict[str, Any]:
 
 
 #: definition entries that select from or describe the prepared data without changing it: editing them keeps
-#: the fingerprint, so saved splits, runs and bundles stay valid
-NOT_DATA_KEYS = ("feature_sets", "seq_len", "window_seconds", "title", "home", "licence")
+#: the fingerprint, so saved splits, runs and bundles stay valid (default window lengths do enter it: a run or
+#: study that takes the default records no length of its own)
+NOT_DATA_KEYS = ("feature_sets", "title", "home", "licence")
 
 
 def data_fingerprint(inputs: dict[str, Any], options: dict[str, Any], version: str, record: dict[str, Any]) -> str:
@@ -175,10 +176,14 @@ def prepare_locked(
     manifest_path = target / MANIFEST
     if not force and manifest_path.is_file():
         existing = read_json(manifest_path)
-        if existing.get("fingerprint") == fingerprint:
-            if sha256_json(existing.get("definition")) == sha256_json(stored_definition):  # JSON lists vs tuples
+        recorded = [existing.get(key) for key in ("inputs", "options", "surfclass_version")]
+        if (
+            data_fingerprint(*recorded, existing.get("definition") or {}) == fingerprint
+        ):  # the same data: it keeps the fingerprint it was built with
+            if sha256_json(existing["definition"]) == sha256_json(stored_definition):  # JSON lists vs tuples
                 return PrepareResult(target, "up-to-date", existing)
-            updated = {**existing, "definition": stored_definition}  # new feature sets over the same views
+            # new feature sets or descriptions over the same views
+            updated = {**existing, "definition": stored_definition, "title": definition.title}
             check_feature_sets(definition, updated["views"], manifest_path)
             write_json_atomic(manifest_path, updated)
             return PrepareResult(target, "updated", updated)

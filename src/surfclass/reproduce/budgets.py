@@ -83,8 +83,9 @@ class Budget:
 
     def for_tuning(self) -> Budget:
         """The budget whose studies and window lengths this one shares: the same but for `monitor` and
-        `ensemble`, which only the final trainings use."""
-        return replace(self, monitor=DEFAULT_MONITOR, ensemble=1)
+        `ensemble`, which only the final trainings use, and `warm_start` (a warm stage-2 study has a name and
+        identity of its own; stage 1 and the first set of each view are the cold ones)."""
+        return replace(self, monitor=DEFAULT_MONITOR, ensemble=1, warm_start=False)
 
     def for_baselines(self) -> Budget:
         """The budget whose baseline cells this one shares: baselines neither resample, monitor, clip nor

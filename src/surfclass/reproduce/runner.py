@@ -448,8 +448,9 @@ class Reproduction:
 
     def warm_points(self, protocol: str, model: str, features: str, fold: int | None) -> tuple[dict[str, Any], ...]:
         """With the budget's `warm_start`: the best stage-2 points (hyper-parameters and lr) of the sets before
-        `features` on its view, same protocol, model and test fold, whose cells are finished. The sets of a view
-        are one chain, computed in table order, so a set always starts from the same points."""
+        `features` on its view among this reproduction's sets, same protocol, model and test fold. The sets of a
+        view are one chain, computed in table order, so a reproduction of the same sets always starts a set from
+        the same points (one of fewer sets may find a set's cell already computed from fewer)."""
         if not self.config.budget.warm_start:
             return ()
         view = self.plan.views[features]
@@ -461,7 +462,12 @@ class Reproduction:
                 continue
             record = read_record(path, "params", "lr")
             if fold is not None:
-                record = next(f for f in read_record(path, "folds")["folds"] if f["fold"] == fold)
+                entries = [
+                    f for f in read_record(path, "folds")["folds"] if isinstance(f, dict) and f.get("fold") == fold
+                ]
+                if not entries or not {"params", "lr"} <= set(entries[0]):
+                    raise DataError(f"cell record has no tuned parameters of test fold {fold}", file=path)
+                record = entries[0]
             points.append({**record["params"], "lr": record["lr"]})
         return tuple(points)
 

@@ -87,6 +87,8 @@ def train(
     run_dir = run_directory(config, workdir)
     if not force and (done := finished_run(run_dir)):
         return done
+    if config.log == "tensorboard":  # before any work
+        require("tensorboard", "--log tensorboard")
     busy = f"run {run_dir} is being trained"
     with exclusive(run_dir / LOCK_FILE, busy, "wait for it or use another work directory"):
         return train_locked(config, run_dir, workdir, resume, force, progress, on_epoch)

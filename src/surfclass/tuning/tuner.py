@@ -37,7 +37,8 @@ from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.io import write_json_atomic
 from surfclass.locks import exclusive
-from surfclass.models import create_model, default_params, sample_params, search_space
+from surfclass.models import canonical_name, create_model, default_params, sample_params, search_space
+from surfclass.models.space import FloatParam, IntParam
 from surfclass.paths import resolve_workdir
 from surfclass.progress import STDERR
 from surfclass.training.config import TrainConfig
@@ -116,6 +117,13 @@ class TuneConfig:
                 f"a trial trains its {train.epochs} epochs without extension or early stopping; got extend_epochs "
                 f"{train.extend_epochs} and early_stopping {train.early_stopping} (give 0 and >= epochs)"
             )
+        if len(self.warm_start) > self.trials:
+            raise ConfigError(f"{len(self.warm_start)} warm-start points do not fit in a study of {self.trials} trials")
+        for number, point in enumerate(self.warm_start, 1):
+            try:
+                check_point(point, train.model, self.stage)
+            except ConfigError as exc:
+                raise ConfigError(f"warm-start point {number}: {exc}") from None
         defaults = TrainConfig(train.dataset, train.model, train.features)
         changed = [name for name in DEFAULT_TRAINING if getattr(train, name) != getattr(defaults, name)]
         if changed:
@@ -220,6 +228,22 @@ def seq_len_range(prepared: PreparedDataset, view: str, model: str) -> tuple[int
     """Window lengths searched in stage `seq_len`: half to twice the dataset's default (at least 2 rows)."""
     default = prepared.definition.default_seq_len(view, model)
     return max(2, round(default / 2)), max(3, 2 * default)
+
+
+def check_point(point: Any, model: str, stage: str) -> None:
+    """A point a study of `model` at `stage` can try: a mapping of sampled names to values inside their ranges
+    (the model's search space and lr at stage params, seq_len at stage seq_len)."""
+    if not isinstance(point, dict) or not point:
+        raise ConfigError(f"expected a mapping of parameter names to values, got {point!r}")
+    space = {"seq_len": IntParam(2, 1_000_000)} if stage == "seq_len" else dict(search_space(canonical_name(model)))
+    if stage != "seq_len":
+        space["lr"] = FloatParam(*LR_RANGE, log=True)
+    unknown = [name for name in point if name not in space]
+    if unknown:
+        raise ConfigError(f"{', '.join(map(repr, unknown))} not in the {stage} space of {model} ({', '.join(space)})")
+    for name, value in point.items():
+        if not space[name].contains(value):
+            raise ConfigError(f"{name} {value!r} is outside the search space ({space[name]})")
 
 
 class SurplusTrial(Exception):

@@ -23,7 +23,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from surfclass.datasets.base import RunSource, check_rate, check_table, read_csv, require_regular_file
-from surfclass.datasets.definition import DatasetDefinition, ViewSpec
+from surfclass.datasets.definition import DEFAULT_WINDOW_SECONDS, DatasetDefinition, ViewSpec
 from surfclass.datasets.spec.schema import (
     MAX_UNIFORM_ROWS,
     TICKS_PER_SECOND,
@@ -96,7 +96,9 @@ def open_spec(path: str | Path, source: str | Path | None = None) -> tuple[Datas
         },
         feature_sets=spec.feature_sets,
         constants=spec.constants,
-        window_seconds={v.name: v.window_seconds for v in spec.views.values() if v.window_seconds != 1.0},
+        window_seconds={
+            v.name: v.window_seconds for v in spec.views.values() if v.window_seconds != DEFAULT_WINDOW_SECONDS
+        },
         loader_options={**spec.record(), "rates": rates},
     )
     return definition, loader, source_dir

@@ -39,7 +39,7 @@ from typing import Any, NoReturn
 
 import yaml
 
-from surfclass.datasets.definition import Constant, FeatureSet, builtin_definitions
+from surfclass.datasets.definition import DEFAULT_WINDOW_SECONDS, Constant, FeatureSet, builtin_definitions
 from surfclass.errors import ConfigError
 from surfclass.features.align import ALIGN_METHODS
 from surfclass.io import read_utf8
@@ -158,8 +158,8 @@ class ViewPlan:
     columns: tuple[str, ...]
     #: indices into RobotSpec.derived of the entries computed in this view
     derived: tuple[int, ...]
-    #: the default window of every model on this view, in seconds (1 unless the spec gives it)
-    window_seconds: float = 1.0
+    #: the default window of every model on this view, in seconds
+    window_seconds: float = DEFAULT_WINDOW_SECONDS
 
     @property
     def streams(self) -> tuple[str, ...]:
@@ -661,7 +661,9 @@ def _views(check: Checker, raw: Any, streams: dict[str, Stream], derived: tuple[
             description=check.string(spec.get("description", default), f"{path}.description"),
             columns=tuple(columns),
             derived=tuple(computed),
-            window_seconds=check.number(spec.get("window_seconds", 1.0), f"{path}.window_seconds", positive=True),
+            window_seconds=check.number(
+                spec.get("window_seconds", DEFAULT_WINDOW_SECONDS), f"{path}.window_seconds", positive=True
+            ),
         )
     if not views:
         check.fail("views", "expected at least one view")
