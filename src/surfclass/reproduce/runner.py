@@ -376,7 +376,8 @@ class Reproduction:
         if table["data_fingerprint"] != self.prepared.fingerprint:
             raise DataError(
                 f"computed on other data (fingerprint {table['data_fingerprint'][:12]}, the prepared "
-                f"{config.dataset} has {self.prepared.fingerprint[:12]}); prepare the same source and options",
+                f"{config.dataset} has {self.prepared.fingerprint[:12]}); prepare the same source and options (data "
+                "prepared by an older surfclass keeps its older fingerprint until `prepare --force`)",
                 file=path,
             )
         ours = (config.seeds, config.split_seed, config.chunk_seconds, config.gap_seconds, config.folds)
