@@ -176,5 +176,5 @@ def test_bench_train_profile_times_each_phase_and_names_the_heaviest_operators(w
         assert len(shares) == 5 and shares == sorted(shares, reverse=True) and 0 < sum(shares) <= 1
         assert all(o["calls"] >= 1 and o["name"] for o in r["top_operators"])
     assert any(o["name"].startswith("aten::") for r in rows for o in r["top_operators"])
-    table = runner.invoke(app, [*args, "--model", "cnn"], env={"COLUMNS": "200"})
-    assert table.exit_code == 0 and "forward ms" in table.stdout and "training step, ms" in table.stdout
+    table = runner.invoke(app, [*args, "--model", "cnn"])
+    assert table.exit_code == 0 and "where a training step, ms, goes (1 threads, batch 16)" in table.stdout
