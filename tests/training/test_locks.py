@@ -15,20 +15,12 @@ from typer.testing import CliRunner
 from surfclass.cli import app
 from surfclass.errors import ConfigError
 from surfclass.locks import LOCK_FILE, exclusive, holder
-from surfclass.splits import SplitConfig
-from surfclass.training import TrainConfig, train
+from surfclass.training import train
 from surfclass.training.trainer import run_directory
 from tests.datasets.borealtc_fixtures import prepared_borealtc_fixture
+from tests.training.configs import TWO_EPOCH_CNN
 
-CONFIG = TrainConfig(
-    dataset="borealtc",
-    model="cnn",
-    features="set_1",
-    split=SplitConfig(chunk_seconds=5.0),
-    epochs=2,
-    extend_epochs=0,
-    threads=1,
-)
+CONFIG = TWO_EPOCH_CNN
 #: the same run from the command line, on another thread count
 TRAIN_ARGS = ["train", "borealtc", "--model", "cnn", "--features", "set_1", "--chunk-seconds", "5", "--epochs", "2"]
 #: trains CONFIG in the work directory argv[1], holding its first epoch until the file argv[2] exists

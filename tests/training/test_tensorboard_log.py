@@ -15,20 +15,13 @@ from surfclass.training import TrainConfig, train
 from surfclass.training.crossval import cross_validate
 from surfclass.training.trainer import TENSORBOARD_DIR, epoch_log, member_dir, run_directory
 from tests.datasets.borealtc_fixtures import prepared_borealtc_fixture
+from tests.training.configs import TWO_EPOCH_CNN
 
 EventAccumulator = pytest.importorskip(
     "tensorboard.backend.event_processing.event_accumulator", reason="the tensorboard extra is not installed"
 ).EventAccumulator
 
-CONFIG = TrainConfig(
-    dataset="borealtc",
-    model="cnn",
-    features="set_1",
-    split=SplitConfig(chunk_seconds=5.0),
-    epochs=2,
-    extend_epochs=0,
-    threads=1,
-)
+CONFIG = TWO_EPOCH_CNN
 LOGGED = replace(CONFIG, seed=1, log="tensorboard")
 MISSING = "--log tensorboard needs the tensorboard package: pip install 'surfclass[tensorboard]'"
 runner = CliRunner()
