@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pandas as pd
 import pytest
+from scipy.special import softmax
 from sklearn.metrics import confusion_matrix
 from typer.testing import CliRunner
 
@@ -80,7 +81,14 @@ def test_run_directory_and_metrics_match_the_deep_runs(baseline_run):
 def test_bundle_holds_no_pickle(baseline_run):
     files = {p.name for p in baseline_run.path.iterdir()}
     state = {"minirocket": {"model.safetensors"}, "gbm": {"lightgbm.txt"}}[baseline_run.path.name.split("-")[0]]
-    written = {"bundle.json", "config.json", "metrics.json", "confusion.png", "test_predictions.parquet"}
+    written = {
+        "bundle.json",
+        "config.json",
+        "metrics.json",
+        "confusion.png",
+        "reliability.png",
+        "test_predictions.parquet",
+    }
     assert files == {*written, LOCK_FILE, *state}
     for path in baseline_run.path.iterdir():
         assert not path.read_bytes().startswith(b"\x80"), f"{path.name} looks like a pickle"
@@ -95,7 +103,14 @@ def test_bundle_reproduces_the_runs_test_predictions(baseline_run, baseline_work
     raw = data.view.array(predictor.feature_names)[test.starts[:, None] + np.arange(predictor.seq_len)]
     probabilities = predictor.predict_windows_proba(raw)
     direct = np.concatenate([predictor.model.probabilities(x) for x, _ in test.batches(4096)])
-    np.testing.assert_array_equal(probabilities, direct)  # raw windows through the bundle's scaler = training's
+    temperature = meta["model"]["temperature"]  # fitted on validation windows, the logits being log-probabilities
+    assert temperature == baseline_run.metrics["calibration"]["temperature"] and temperature != 1.0
+    by_hand = softmax(np.log(np.clip(direct, 1e-12, None)) / temperature, axis=1)
+    np.testing.assert_allclose(probabilities, by_hand, rtol=1e-5, atol=1e-7)  # raw windows through the scaler
+    np.testing.assert_array_equal(probabilities.argmax(axis=1), direct.argmax(axis=1))  # calibration keeps labels
+    stored = pd.read_parquet(baseline_run.path / "test_predictions.parquet")
+    columns = [f"p_{c}" for c in predictor.classes]
+    np.testing.assert_allclose(stored[columns].to_numpy(), probabilities, rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(probabilities.sum(axis=1), 1.0, rtol=1e-6)
     labels = predictor.predict_windows(raw)
     codes = np.searchsorted(predictor.classes, labels)

@@ -18,10 +18,11 @@ import numpy as np
 from surfclass.baselines.base import BaselineModel
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
+from surfclass.evaluation.calibration import calibration_report, fit_temperature, probability_logits, tempered
 from surfclass.evaluation.chunks import assign_chunks, chunk_report, predictions_frame, write_predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.open_set import FALSE_REJECTION, max_probability, rejection_report, rejection_threshold
-from surfclass.evaluation.plots import plot_confusion
+from surfclass.evaluation.plots import plot_confusion, plot_reliability
 from surfclass.inference.meta import BUNDLE_FILE, FORMAT_VERSION, bundle_meta, library_versions
 from surfclass.inference.predictor import BATCH_SIZE
 from surfclass.io import write_json_atomic
@@ -49,8 +50,9 @@ def role_metrics(windows: WindowSet, probabilities: np.ndarray, classes: list[st
 
 
 def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None, progress: bool) -> dict[str, Any]:
-    """Fit baseline `config.model` on the training windows, evaluate validation and test once, choose the rejection
-    threshold on the validation windows (as for deep models; baselines are not temperature-scaled), write the bundle.
+    """Fit baseline `config.model` on the training windows, evaluate validation and test once, fit the temperature
+    and choose the rejection threshold on the validation windows (as for deep models, with the logarithms of the
+    baseline's probabilities as its logits), write the bundle.
 
     Returns the metrics. bundle.json is written last: its presence marks a complete run.
     """
@@ -73,10 +75,14 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
             train, data.windows["val"], list(data.features.columns), len(classes), params, config.seed, config.threads
         )
     seconds = time.perf_counter() - started
-    probabilities = {role: probabilities_of(model, data.windows[role]) for role in ("val", "test")}
-    metrics = {role: role_metrics(data.windows[role], probabilities[role], classes) for role in ("val", "test")}
-    threshold = rejection_threshold(max_probability(probabilities["val"]), FALSE_REJECTION)
+    raw = {role: probabilities_of(model, data.windows[role]) for role in ("val", "test")}
+    metrics = {role: role_metrics(data.windows[role], raw[role], classes) for role in ("val", "test")}
     labels = {role: data.windows[role].labels for role in ("val", "test")}
+    logits = {role: probability_logits(p) for role, p in raw.items()}
+    temperature = fit_temperature(logits["val"], labels["val"])
+    metrics["calibration"] = calibration_report(temperature, logits, labels, "validation windows")
+    probabilities = {role: tempered(p, temperature) for role, p in raw.items()}  # what the bundle predicts
+    threshold = rejection_threshold(max_probability(probabilities["val"]), FALSE_REJECTION)
     metrics["rejection"] = rejection_report(threshold, probabilities, labels, FALSE_REJECTION)
     metrics["training"] = {
         **model.summary(),
@@ -92,6 +98,7 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
     chunked = assign_chunks(predictions, data.split.chunks, seq_len)
     metrics["test"].update(chunk_report(chunked, len(classes), data.view.rate))
     plot_confusion(metrics["test"]["confusion"], classes, run_dir / "confusion.png", title)
+    plot_reliability(logits["test"], labels["test"], temperature, run_dir / "reliability.png", f"{title}, test windows")
     write_json_atomic(run_dir / "metrics.json", metrics)
     meta = bundle_meta(config.to_dict(), prepared, data, params, metrics)
     meta["model"]["state"] = model.save(run_dir)

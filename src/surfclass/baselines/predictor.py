@@ -9,6 +9,7 @@ from numpy.typing import NDArray
 
 from surfclass.baselines.base import BaselineModel
 from surfclass.errors import ConfigError, SurfclassError
+from surfclass.evaluation.calibration import tempered
 from surfclass.inference.meta import first_line
 from surfclass.inference.predictor import BasePredictor
 from surfclass.models import baseline_module
@@ -29,7 +30,7 @@ class BaselinePredictor(BasePredictor):
 
     def _probabilities(self, windows: NDArray) -> NDArray:
         scaled = scale(self.scaler, windows.reshape(-1, windows.shape[2])).reshape(windows.shape)
-        return self.model.probabilities(scaled)
+        return tempered(self.model.probabilities(scaled), self.temperature)
 
 
 def load_baseline(run_dir: Path, meta: dict[str, Any]) -> BaselinePredictor:

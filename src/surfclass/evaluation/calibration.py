@@ -18,6 +18,21 @@ from scipy.special import log_softmax, softmax
 ECE_BINS = 15
 #: the fitted temperature is searched in [1 / MAX_TEMPERATURE, MAX_TEMPERATURE]
 MAX_TEMPERATURE = 100.0
+#: the floor under a classifier's probabilities whose logarithms serve as its logits (exact zeros happen)
+PROBABILITY_FLOOR = 1e-12
+
+
+def probability_logits(probabilities: NDArray) -> NDArray:
+    """Logits of a classifier that gives probabilities (a baseline): their floored logarithms, which softmax
+    turns back into them and a temperature scales as it scales a network's logits."""
+    return np.log(np.clip(probabilities, PROBABILITY_FLOOR, None))
+
+
+def tempered(probabilities: NDArray, temperature: float) -> NDArray:
+    """A classifier's probabilities under `temperature` (unchanged at 1)."""
+    if temperature == 1.0:
+        return probabilities
+    return softmax(probability_logits(probabilities) / temperature, axis=1).astype(probabilities.dtype)
 
 
 def negative_log_likelihood(logits: NDArray, labels: NDArray, temperature: float = 1.0) -> float:

@@ -50,8 +50,8 @@ class BasePredictor:
         #: windows whose top class probability is below this are `unknown` when rejecting (bundle.json's
         #: `rejection.threshold`, chosen on validation windows; None for bundles without one); may be changed
         self.threshold: float | None = meta.get("rejection", {}).get("threshold")
-        #: bundle.json's calibration temperature, which the model's logits are divided by (1: none; baselines and
-        #: ensembles keep 1, bundles written before calibration have none)
+        #: bundle.json's calibration temperature, which the model's logits (a baseline's: the logarithms of its
+        #: probabilities) are divided by (1: none; ensembles keep 1, bundles written before calibration have none)
         self.temperature = float(meta["model"].get("temperature", 1.0))
 
     def __repr__(self) -> str:
