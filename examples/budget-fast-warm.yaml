@@ -1,0 +1,3 @@
+name: fast_warm
+base: fast
+warm_start: true
