@@ -1,3 +1,0 @@
-name: fast_warm
-base: fast
-warm_start: true
