@@ -189,3 +189,19 @@ def test_spline_alignment_in_batch_and_refused_by_streams(fixture_work, tmp_path
     np.testing.assert_array_equal(predictor.features(**frames).values, expected)
     with pytest.raises(ConfigError, match="aligned by spline interpolation, which reads later samples"):
         predictor.stream()
+
+
+def test_demo_bundles_on_the_simulators_own_logs_equal_the_prepared_views(tmp_path):
+    prepared = PreparedDataset(prepare("demo", workdir=tmp_path / "w", progress=False).path)
+    run = prepared.manifest["runs"][0]
+    source = tmp_path / "w" / "sources" / "demo"
+    motors, imu = (pd.read_csv(source / run["files"][stream]) for stream in ("motors", "imu"))
+    for feature_set, view, streams in (
+        ("energy", "motors", {"motors": motors}),
+        ("power", "motors", {"motors": motors}),
+        ("energy_imu", "imu", {"imu": imu, "motors": motors}),
+    ):
+        predictor = untrained_predictor(prepared, feature_set)
+        start, stop = run_rows(prepared, view, run["name"])
+        expected = prepared.view(view).array(predictor.feature_names)[start:stop]
+        np.testing.assert_array_equal(predictor.features(**streams).values, expected)
