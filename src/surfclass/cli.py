@@ -48,7 +48,7 @@ MONITOR_CHOICES = choices("val_loss", "val_accuracy")
 STAGE_CHOICES = choices("seq_len", "params")
 DESIGN_CHOICES = choices("random", "sobol")
 #: the named budgets of `reproduce.budgets.BUDGETS`, or a file
-BUDGET_CHOICES = choices("paper", "fast", "smoke", "FILE")
+BUDGET_CHOICES = choices("paper", "fast", "smoke", "recipe", "FILE")
 JsonOption = Annotated[bool, typer.Option("--json", help="Machine-readable output on stdout.")]
 PreparedArgument = Annotated[str, typer.Argument(help="A prepared dataset.")]
 ModelOption = Annotated[str, typer.Option(metavar=DEEP_CHOICES, help="The model (gru is also called rnn).")]

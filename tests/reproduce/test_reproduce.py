@@ -62,7 +62,15 @@ def test_budget_strides_are_in_seconds_of_data():
 def test_budget_keys_stay_and_a_resampling_budget_passes_it_on(workdir):
     # the keys name the stored records: an option added later must not move them
     keys = {name: budget.key for name, budget in BUDGETS.items()}
-    assert keys == {"paper": "paper-0a68c38c", "fast": "fast-8c2951b6", "smoke": "smoke-c968540f"}
+    assert keys == {
+        "paper": "paper-0a68c38c",
+        "fast": "fast-8c2951b6",
+        "smoke": "smoke-c968540f",
+        "recipe": "recipe-b981921d",
+    }
+    recipe = BUDGETS["recipe"]  # the fast schedule with the knobs measured to help
+    assert replace(recipe, name="fast", monitor="val_loss", ensemble=1) == BUDGETS["fast"]
+    assert (recipe.ensemble, recipe.monitor) == (4, "val_accuracy")
     resampling = replace(TINY, resample_train=True)
     assert resampling.key != TINY.key
     config = replace(finished_config(), budget=resampling, protocols=("paper",), seeds=1, models=("cnn", "gbm"))
