@@ -54,7 +54,8 @@ def test_budget_strides_are_in_seconds_of_data():
     assert BUDGETS["paper"].stride(100.0) == 1
     assert (BUDGETS["paper"].params_trials, BUDGETS["paper"].params_epochs, BUDGETS["paper"].epochs) == (80, 20, 150)
     with pytest.raises(
-        ConfigError, match="unknown budget 'huge'; expected one of paper, fast, smoke or a YAML/JSON budget file"
+        ConfigError,
+        match="unknown budget 'huge'; expected one of paper, fast, smoke, recipe or a YAML/JSON budget file",
     ):
         get_budget("huge")
 
@@ -187,7 +188,7 @@ def test_a_budget_file_starts_from_a_named_budget_or_gives_every_field(tmp_path)
         ("name: x\nbase: fast\nepoch: 3\n", "unknown budget field(s) epoch; valid: base, name, seq_len_trials"),
         ("base: fast\n", "'name' must be letters, digits or _ (it names the budget's records), not None"),
         ("name: fast\nbase: fast\n", "'fast' is a built-in budget; give this budget its own name"),
-        ("name: x\nbase: huge\n", "base 'huge' is not a named budget (paper, fast, smoke)"),
+        ("name: x\nbase: huge\n", "base 'huge' is not a named budget (paper, fast, smoke, recipe)"),
         ("name: x\nepochs: 3\n", "missing budget field(s) seq_len_trials, seq_len_epochs, params_trials"),
         ("name: x\nbase: fast\nepochs: 2.5\n", "epochs must be a whole number, not 2.5"),
         ("name: x\nbase: fast\nparams_trials: 0\n", "params_trials must be > 0"),
