@@ -44,8 +44,7 @@ def probabilities_of(model: BaselineModel, windows: WindowSet) -> np.ndarray:
 
 def role_metrics(windows: WindowSet, probabilities: np.ndarray, classes: list[str]) -> dict[str, Any]:
     """Cross-entropy of the predicted probabilities and the classification metrics of one role's windows."""
-    picked = probabilities[np.arange(len(windows)), windows.labels]
-    loss = float(-np.log(np.clip(picked, 1e-12, None)).mean())
+    loss = float(-probability_logits(probabilities)[np.arange(len(windows)), windows.labels].mean())
     return {"loss": loss, **classification_metrics(windows.labels, probabilities.argmax(axis=1), classes)}
 
 

@@ -86,7 +86,7 @@ def calibration_figures(probabilities: NDArray, labels: NDArray) -> dict[str, fl
     if len(labels) == 0:
         return {"ece": float("nan"), "nll": float("nan"), "brier": float("nan")}
     probabilities = np.asarray(probabilities, dtype=np.float64)
-    picked = np.clip(probabilities[np.arange(len(labels)), labels], 1e-12, 1.0)
+    picked = np.clip(probabilities[np.arange(len(labels)), labels], PROBABILITY_FLOOR, 1.0)
     one_hot = np.eye(probabilities.shape[1])[labels]
     return {
         "ece": expected_calibration_error(probabilities, labels),
