@@ -943,7 +943,7 @@ def bench_windows_command(
     workdir: WorkdirOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Time and peak memory of building and iterating all training windows vs a naive loop."""
+    """CPU time and peak memory of building and iterating all training windows vs a DataFrame and a DataLoader."""
     from surfclass.bench.windows import bench_windows
 
     rows = bench_windows(
@@ -969,7 +969,7 @@ def bench_windows_command(
         "× build",
         "× total",
         "× memory",
-        title=f"{dataset} {features} L={seq_len} batch={batch_size}: windows vs naive loop",
+        title=f"{dataset} {features} L={seq_len} batch={batch_size}: WindowSet vs DataFrame + DataLoader (CPU s)",
     )
     for r in rows:
         table.add_row(

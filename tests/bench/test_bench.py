@@ -108,8 +108,10 @@ def test_bench_windows_warms_up_and_reports_min_and_median(workdir):
             "windows",
             "--workdir",
             str(workdir),
+            "--features",
+            "set_1",
             "--seq-len",
-            "20",
+            "8",
             "--chunk-seconds",
             "5",
             "--repeats",
@@ -120,9 +122,9 @@ def test_bench_windows_warms_up_and_reports_min_and_median(workdir):
     assert result.exit_code == 0, result.output
     (row,) = json.loads(result.stdout)
     prepared = PreparedDataset.open("borealtc", workdir)
-    split = get_split(prepared, "imu", SplitConfig(chunk_seconds=5.0))
+    split = get_split(prepared, "pro", SplitConfig(chunk_seconds=5.0))
     assert row["train_windows"] == len(
-        window_data(prepared, "set_6", split.config, 20, roles=("train",)).windows["train"]
+        window_data(prepared, "set_1", split.config, 8, roles=("train",)).windows["train"]
     )
     for side in ("build", "build_and_iterate", "naive_build", "naive_build_and_iterate"):
         assert 0 < row[f"{side}_s"] <= row[f"{side}_median_s"] and row[f"{side}_peak_mb"] > 0

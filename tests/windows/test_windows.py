@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from surfclass.bench.windows import naive_windows
+from surfclass.bench.windows import frame_windows, iterate_naive, naive_windows
 from surfclass.errors import ConfigError
 from surfclass.splits import SplitConfig, make_split
 from surfclass.windows import ResampledWindows, WindowSet, window_starts
@@ -38,6 +38,21 @@ def test_real_windows_equal_the_naive_loop(borealtc, chunk_seconds):
     assert (runs == view.run[windows.starts + 79]).all()
     lengths = segments[:, 1] - segments[:, 0]
     assert len(windows) == np.maximum(lengths - 80 + 1, 0).sum()
+
+
+def test_the_benchmarks_dataframe_windows_equal_the_naive_loop(borealtc):
+    import pandas as pd
+
+    view, spec = borealtc.feature_view("set_6")
+    data = view.array(spec.columns)
+    segments = make_split(borealtc, "imu", SplitConfig(chunk_seconds=1.0)).segments("test")[:40]
+    frame = pd.DataFrame(data.astype(np.float64), columns=spec.columns)
+    x, y = frame_windows(frame, view.labels, segments, 80)
+    x_ref, y_ref = naive_windows(data, view.labels, segments, 80)
+    assert x.dtype == np.float64 and x.shape == x_ref.shape and len(x) > 0
+    np.testing.assert_array_equal(x.astype(np.float32), x_ref)
+    np.testing.assert_array_equal(y, y_ref)
+    assert iterate_naive(frame, view.labels, segments, 80, batch_size=64, seed=0) == len(x)
 
 
 def test_shuffled_batches_cover_every_window_once(borealtc):
