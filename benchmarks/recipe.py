@@ -10,7 +10,8 @@ schedule and stride (`surfclass.reproduce.runner.table_cell_config`), once per s
 is knobs joined by `+`: `single` (the cell as the table trained it), `ensembleK` (a cross-fitted ensemble of
 K members), `accuracy` (`--monitor val_accuracy`), `resampled` (`--resample-train`), `smoothX`
 (`--label-smoothing X`), `gapS` (a guard gap of
-S seconds, `--gap-seconds`), `splitN` (split seed N instead of the table's), and cross-validation: `kfold`
+S seconds, `--gap-seconds`), `splitN` (split seed N instead of the table's), `calibF` (a share F of the non-test chunks set aside to
+calibrate, `--calibration-fraction`), and cross-validation: `kfold`
 or `runs-kfold` (pooled over the folds), `foldsK`, `chunkS` (chunk seconds). The table's tuned cell of
 `--protocol` is used for every variant. Selection and early stopping use validation data only; the test
 uses every window once per run. Rows already in `--out` are kept, so the script resumes after an
@@ -64,6 +65,8 @@ def variant_changes(variant: str) -> tuple[dict[str, Any], dict[str, Any]]:
             split_changes["chunk_seconds"] = float(value)
         elif name == "split" and value:
             split_changes["seed"] = int(value)
+        elif name == "calib" and value:
+            split_changes["calibration_fraction"] = float(value)
         else:
             raise SystemExit(f"unknown knob {knob!r} in variant {variant!r}")
     return train_changes, split_changes

@@ -65,6 +65,13 @@ ChunkSecondsOption = Annotated[float, typer.Option(help="Chunk duration of the p
 SplitSeedOption = Annotated[int, typer.Option(help="Seed of the split.")]
 FoldsOption = Annotated[int, typer.Option(help="kfold and runs-kfold protocols: the number of test folds.")]
 FoldOption = Annotated[int, typer.Option(help="kfold and runs-kfold protocols: the test fold (0 … folds-1).")]
+CalibrationFractionOption = Annotated[
+    float,
+    typer.Option(
+        help="Set this share of the non-test chunks (or runs) aside to fit the temperature and rejection "
+        "threshold: no model trains or early-stops on them (0: validation calibrates)."
+    ),
+]
 GapSecondsOption = Annotated[
     float, typer.Option(help="Guard gap: drop the first seconds of a chunk that follows one of another subset.")
 ]
@@ -268,6 +275,7 @@ def split_command(
     val_fraction: Annotated[float, typer.Option(help="Validation share of the non-test part.")] = 0.2,
     proxy_fraction: Annotated[float, typer.Option(help="Tuning proxy share of the non-test part (paper).")] = 0.4,
     gap_seconds: GapSecondsOption = 0.0,
+    calibration_fraction: CalibrationFractionOption = 0.0,
     seed: int = 69,
     folds: FoldsOption = 5,
     fold: FoldOption = 0,
@@ -288,6 +296,7 @@ def split_command(
         val_fraction=val_fraction,
         proxy_fraction=proxy_fraction,
         gap_seconds=gap_seconds,
+        calibration_fraction=calibration_fraction,
         seed=seed,
         folds=folds,
         fold=fold,
@@ -357,6 +366,7 @@ def train_command(
     chunk_seconds: ChunkSecondsOption = 10.0,
     split_seed: SplitSeedOption = 69,
     gap_seconds: GapSecondsOption = 0.0,
+    calibration_fraction: CalibrationFractionOption = 0.0,
     seq_len: Annotated[int | None, typer.Option(help="Window length in rows (default: the dataset's).")] = None,
     params: Annotated[Path | None, typer.Option(help="JSON/YAML file of hyper-parameters.")] = None,
     epochs: Annotated[int | None, typer.Option(help="First round of epochs \\[default: 150].")] = None,
@@ -405,7 +415,12 @@ def train_command(
         model=model,
         features=features,
         split=SplitConfig(
-            protocol=protocol, chunk_seconds=chunk_seconds, seed=split_seed, folds=folds, gap_seconds=gap_seconds
+            protocol=protocol,
+            chunk_seconds=chunk_seconds,
+            seed=split_seed,
+            folds=folds,
+            gap_seconds=gap_seconds,
+            calibration_fraction=calibration_fraction,
         ),
         seq_len=seq_len,
         lr=lr,

@@ -221,3 +221,42 @@ def test_the_guard_gap_is_part_of_a_runs_identity():
     plain = TrainConfig(dataset="borealtc", model="cnn", features="set_1")
     gapped = TrainConfig(dataset="borealtc", model="cnn", features="set_1", split=SplitConfig(gap_seconds=1.0))
     assert plain.run_name() != gapped.run_name() and gapped.split.tag != ""
+
+
+@pytest.mark.parametrize("protocol", ["paper", "runs"])
+def test_calibration_chunks_are_set_aside_from_the_non_test_part(borealtc, protocol):
+    chunk_seconds = 5.0 if protocol == "paper" else 10.0
+    plain = make_split(borealtc, "pro", SplitConfig(protocol=protocol, chunk_seconds=chunk_seconds))
+    config = SplitConfig(protocol=protocol, chunk_seconds=chunk_seconds, calibration_fraction=0.25)
+    split = make_split(borealtc, "pro", config)
+    chunks = split.chunks
+    # the same test set; a stratified quarter of the rest calibrates, disjoint from train and validation
+    assert chunks["subset"].eq("test").equals(plain.chunks["subset"].eq("test"))
+    unit = "run" if protocol == "runs" else "chunk"
+    held = chunks[chunks["subset"] == "calibration"]
+    development = chunks[chunks["subset"] != "test"]
+    if protocol == "runs":
+        held, development = held.drop_duplicates("run"), development.drop_duplicates("run")
+    for label, group in development.groupby("label"):
+        share = (group["subset"] == "calibration").mean()
+        assert share == pytest.approx(0.25, abs=0.15), (unit, label)
+    assert len(held) == pytest.approx(0.25 * len(development), abs=len(borealtc.classes))
+    view = borealtc.view("pro")
+    counts = np.zeros(len(view.frame), dtype=int)
+    for role in ("train", "val", "test", "calibration"):
+        counts[split.rows(role)] += 1
+    assert (counts == 1).all()
+    if protocol == "runs":  # no run in two subsets
+        runs = {role: set(view.run[split.rows(role)]) for role in ("train", "val", "calibration")}
+        assert not runs["calibration"] & (runs["train"] | runs["val"])
+    assert split.roles == ROLES and "calibration" not in plain.roles
+    assert config.calibration_role == "calibration" and plain.config.calibration_role == "val"
+    assert "calibration" in split.summary(borealtc.classes) and "calibration" not in plain.summary(borealtc.classes)
+
+
+def test_calibration_fraction_is_checked_and_named_only_when_set():
+    assert "calibration_fraction" not in SplitConfig().to_dict()
+    assert SplitConfig(calibration_fraction=0.1).to_dict()["calibration_fraction"] == 0.1
+    assert SplitConfig(calibration_fraction=0.1).tag != "" and SplitConfig().tag == ""
+    with pytest.raises(ConfigError, match=r"calibration_fraction must be in \[0, 1\), got 1.0"):
+        SplitConfig(calibration_fraction=1.0)

@@ -60,8 +60,10 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
     prepared = PreparedDataset.open(config.dataset, workdir)
     view_name = prepared.definition.feature_set(config.features).view
     seq_len = config.seq_len or prepared.definition.default_seq_len(view_name, SEQ_LEN_OF)
-    strides = {"train": config.train_stride, "val": config.train_stride}
-    data = window_data(prepared, config.features, config.split, seq_len, strides=strides)
+    strides = {"train": config.train_stride, "val": config.train_stride, "calibration": config.train_stride}
+    fit_role = config.split.calibration_role  # the windows that fit the temperature and threshold
+    roles = ("train", "val", "test", *(("calibration",) if fit_role == "calibration" else ()))
+    data = window_data(prepared, config.features, config.split, seq_len, roles=roles, strides=strides)
     train, classes = data.windows["train"], prepared.classes
     missing = [classes[k] for k in sorted(set(range(len(classes))) - set(np.unique(train.labels).tolist()))]
     if missing:
@@ -74,14 +76,15 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
             train, data.windows["val"], list(data.features.columns), len(classes), params, config.seed, config.threads
         )
     seconds = time.perf_counter() - started
-    raw = {role: probabilities_of(model, data.windows[role]) for role in ("val", "test")}
+    raw = {role: probabilities_of(model, data.windows[role]) for role in roles[1:]}
     metrics = {role: role_metrics(data.windows[role], raw[role], classes) for role in ("val", "test")}
-    labels = {role: data.windows[role].labels for role in ("val", "test")}
+    labels = {role: data.windows[role].labels for role in roles[1:]}
     logits = {role: probability_logits(p) for role, p in raw.items()}
-    temperature = fit_temperature(logits["val"], labels["val"])
-    metrics["calibration"] = calibration_report(temperature, logits, labels, "validation windows")
+    temperature = fit_temperature(logits[fit_role], labels[fit_role])
+    fitted_on = "calibration chunks (no model trained on them)" if fit_role == "calibration" else "validation windows"
+    metrics["calibration"] = calibration_report(temperature, logits, labels, fitted_on)
     probabilities = {role: tempered(p, temperature) for role, p in raw.items()}  # what the bundle predicts
-    threshold = rejection_threshold(max_probability(probabilities["val"]), FALSE_REJECTION)
+    threshold = rejection_threshold(max_probability(probabilities[fit_role]), FALSE_REJECTION)
     metrics["rejection"] = rejection_report(threshold, probabilities, labels, FALSE_REJECTION)
     metrics["training"] = {
         **model.summary(),

@@ -13,6 +13,10 @@ Protocols
   stratified ``val_fraction`` of the rest, so the ``folds`` splits of ``test_fold_configs`` test every
   chunk (or run) exactly once. The tuning proxy is drawn as in ``paper`` (chunks) or ``runs``.
 
+Calibration chunks (``calibration_fraction`` > 0, any protocol): a stratified fraction of the non-test
+chunks (or runs) is set aside before validation and train are drawn: no model trains or early-stops on
+them, so the temperature and rejection threshold fitted on them see data as new as test.
+
 Cross-fitting (``val_folds`` K > 0, any protocol): the non-test chunks (or runs) are cut into K
 stratified folds; validation is fold ``val_fold`` and train the other K − 1, so the K splits of
 ``cross_fit_configs`` validate every non-test window once and share one test set.
@@ -38,7 +42,7 @@ from surfclass.io import read_json, sha256_json, write_json_atomic
 PROTOCOLS = ("paper", "runs", "kfold", "runs-kfold")
 #: the cross-validation protocols: test is one of `folds` stratified folds
 KFOLD_PROTOCOLS = ("kfold", "runs-kfold")
-ROLES = ("train", "val", "test", "proxy_train", "proxy_val")
+ROLES = ("train", "val", "test", "calibration", "proxy_train", "proxy_val")
 
 
 @dataclass(frozen=True)
@@ -53,6 +57,8 @@ class SplitConfig:
     proxy_val_fraction: float = 0.2
     gap_seconds: float = 0.0
     seed: int = 69
+    #: the share of the non-test chunks (or runs) set aside as calibration chunks; 0 = off (validation calibrates)
+    calibration_fraction: float = 0.0
     #: cross-fitting: validation is fold `val_fold` of `val_folds` stratified folds of the non-test chunks
     #: (or runs) instead of a `val_fraction` of them; 0 = off
     val_folds: int = 0
@@ -74,6 +80,8 @@ class SplitConfig:
             raise ConfigError(f"proxy_fraction must be in (0, 1], got {self.proxy_fraction}")
         if self.gap_seconds < 0:
             raise ConfigError(f"gap_seconds must be >= 0, got {self.gap_seconds}")
+        if not 0 <= self.calibration_fraction < 1:
+            raise ConfigError(f"calibration_fraction must be in [0, 1), got {self.calibration_fraction}")
         if self.val_folds == 1 or self.val_folds < 0:
             raise ConfigError(f"val_folds must be 0 (off) or at least 2, got {self.val_folds}")
         if not 0 <= self.val_fold < max(self.val_folds, 1):
@@ -97,10 +105,18 @@ class SplitConfig:
         """Whether whole runs (not chunks) are assigned to subsets."""
         return self.protocol in ("runs", "runs-kfold")
 
+    @property
+    def calibration_role(self) -> str:
+        """The role whose windows fit the temperature and rejection threshold: `calibration` when set aside,
+        else `val`."""
+        return "calibration" if self.calibration_fraction else "val"
+
     def to_dict(self) -> dict[str, Any]:
-        """The fields as a dict; the cross-fitting and k-fold fields only where they apply, so the keys of other
-        splits stay as they were."""
+        """The fields as a dict; the calibration, cross-fitting and k-fold fields only where they apply, so the
+        keys of other splits stay as they were."""
         raw = asdict(self)
+        if not self.calibration_fraction:
+            del raw["calibration_fraction"]
         if not self.val_folds:
             del raw["val_folds"], raw["val_fold"]
         if not self.cross_validated:
@@ -156,8 +172,14 @@ class Split:
     rate: float
     data_fingerprint: str
     config: SplitConfig
-    #: columns run, chunk, start, stop, label, subset ("train"/"val"/"test"), proxy ("proxy_train"/"proxy_val"/"")
+    #: columns run, chunk, start, stop, label, subset ("train"/"val"/"test"/"calibration"),
+    #: proxy ("proxy_train"/"proxy_val"/"")
     chunks: pd.DataFrame = field(repr=False)
+
+    @property
+    def roles(self) -> tuple[str, ...]:
+        """The roles of this split (`calibration` only when it sets calibration chunks aside)."""
+        return tuple(r for r in ROLES if r != "calibration" or self.config.calibration_fraction)
 
     @property
     def key(self) -> str:
@@ -197,7 +219,7 @@ class Split:
         out: dict[str, dict[str, dict[str, int]]] = {}
         chunk_labels = self.chunks["label"].to_numpy()
         starts = self.chunks["start"].to_numpy()
-        for role in ROLES:
+        for role in self.roles:
             segments = self.segments(role)
             labels = chunk_labels[np.searchsorted(starts, segments[:, 0], side="right") - 1]
             lengths = segments[:, 1] - segments[:, 0]
@@ -327,6 +349,9 @@ def make_split(prepared: PreparedDataset, view_name: str, config: SplitConfig) -
         development, test = fold(units, config.folds, config.fold, what)
     else:
         development, test = pick(units, config.test_fraction)
+    calibration = units[:0]
+    if config.calibration_fraction:
+        development, calibration = pick(development, config.calibration_fraction)
     if config.val_folds:
         train, val = fold(development, config.val_folds, config.val_fold, f"non-test {what}")
     else:
@@ -339,7 +364,7 @@ def make_split(prepared: PreparedDataset, view_name: str, config: SplitConfig) -
 
     key = units if not config.by_runs else chunks["run"].to_numpy()
     subset = np.full(len(chunks), "", dtype=object)
-    for name, members in (("train", train), ("val", val), ("test", test)):
+    for name, members in (("train", train), ("val", val), ("test", test), ("calibration", calibration)):
         subset[np.isin(key, members)] = name
     proxy_role = np.full(len(chunks), "", dtype=object)
     for name, members in (("proxy_train", proxy_train), ("proxy_val", proxy_val)):

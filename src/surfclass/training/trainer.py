@@ -164,14 +164,17 @@ def member_dir(run_dir: Path, fold: int) -> Path:
 
 
 def config_window_data(config: TrainConfig, prepared: PreparedDataset, scaled: ScaledData | None = None) -> WindowData:
-    """The windows a run trains, validates and tests on (scaled by `scaled` when given)."""
+    """The windows a run trains, validates and tests on, and calibrates on when its split sets calibration
+    chunks aside (scaled by `scaled` when given)."""
     view_name = prepared.definition.feature_set(config.features).view
+    calibration = ("calibration",) if config.split.calibration_role == "calibration" else ()
     return window_data(
         prepared,
         config.features,
         config.split,
         config.seq_len or prepared.definition.default_seq_len(view_name, config.model),
-        strides={"train": config.train_stride, "val": config.train_stride},
+        roles=("train", "val", "test", *calibration),
+        strides={"train": config.train_stride, "val": config.train_stride, "calibration": config.train_stride},
         resampled=("train",) if config.resample_train else (),
         scaled=scaled,
     )
@@ -328,29 +331,32 @@ def finish_run(
     plots, metrics.json and the bundle (last: it marks the run complete).
 
     The temperature and the threshold (which rejects `FALSE_REJECTION` of the calibrated windows) are fitted on
-    the `val` logits and labels, each window predicted by a model that did not train on it (the validation
-    windows; an ensemble's out-of-fold ones, for its threshold only: an ensemble keeps temperature 1); the test
-    logits only report their effect.
+    windows predicted by a model that did not train on them: the split's calibration chunks when it sets them
+    aside (no member trained or early-stopped on them, so an ensemble gets a temperature of its own), else
+    the `val` logits and labels (the validation windows; an ensemble's out-of-fold ones, for its threshold
+    only: it keeps temperature 1). The test logits only report their effect.
     """
     test = data.windows["test"]
     val_logits, val_labels = val
-    ensemble = config.ensemble > 1
-    # an ensemble has no held-out predictions of its own: a temperature fitted on its members' out-of-fold
-    # logits over-softens their average (measured: test ECE .02-.08 -> .08-.16), so it keeps temperature 1
-    temperature = 1.0 if ensemble else fit_temperature(val_logits, val_labels)
-    fitted_on = "none (an ensemble: no held-out ensemble predictions)" if ensemble else "validation windows"
-    metrics["calibration"] = calibration_report(
-        temperature, {"val": val_logits, "test": test_logits}, {"val": val_labels, "test": test.labels}, fitted_on
-    )
-    probabilities = softmax(test_logits / temperature, axis=1).astype(np.float32)  # what the bundle predicts
-    val_probabilities = softmax(val_logits / temperature, axis=1)
-    threshold = rejection_threshold(max_probability(val_probabilities), FALSE_REJECTION)
-    metrics["rejection"] = rejection_report(
-        threshold,
-        {"val": val_probabilities, "test": probabilities},
-        {"val": val_labels, "test": test.labels},
-        FALSE_REJECTION,
-    )
+    logits, labels = {"val": val_logits, "test": test_logits}, {"val": val_labels, "test": test.labels}
+    if "calibration" in data.windows:
+        device = next(model.parameters()).device
+        logits["calibration"] = predict_logits(model, data.windows["calibration"], config.batch_size, device)
+        labels["calibration"] = data.windows["calibration"].labels
+        temperature = fit_temperature(logits["calibration"], labels["calibration"])
+        fitted_on = "calibration chunks (no model trained or early-stopped on them)"
+    elif config.ensemble > 1:
+        # an ensemble has no held-out predictions of its own: a temperature fitted on its members' out-of-fold
+        # logits over-softens their average (measured: test ECE .02-.08 -> .08-.16), so it keeps temperature 1
+        temperature, fitted_on = 1.0, "none (an ensemble: no held-out ensemble predictions)"
+    else:
+        temperature, fitted_on = fit_temperature(val_logits, val_labels), "validation windows"
+    metrics["calibration"] = calibration_report(temperature, logits, labels, fitted_on)
+    calibrated = {role: softmax(values / temperature, axis=1) for role, values in logits.items()}
+    probabilities = calibrated["test"].astype(np.float32)  # what the bundle predicts
+    role = config.split.calibration_role
+    threshold = rejection_threshold(max_probability(calibrated[role]), FALSE_REJECTION)
+    metrics["rejection"] = rejection_report(threshold, calibrated, labels, FALSE_REJECTION)
     predictions = predictions_frame(test, probabilities, prepared.classes)
     write_predictions(run_dir, predictions)
     chunked = assign_chunks(predictions, data.split.chunks, data.seq_len)
