@@ -9,13 +9,12 @@ and learning rate its record in the table holds (tuned on the proxy split only) 
 schedule and stride (`surfclass.reproduce.runner.table_cell_config`), once per seed and variant. A variant
 is knobs joined by `+`: `single` (the cell as the table trained it), `ensembleK` (a cross-fitted ensemble of
 K members), `accuracy` (`--monitor val_accuracy`), `resampled` (`--resample-train`), `smoothX`
-(`--label-smoothing X`), `gapS` (a guard gap of
-S seconds, `--gap-seconds`), `splitN` (split seed N instead of the table's), `calibF` (a share F of the non-test chunks set aside to
-calibrate, `--calibration-fraction`), and cross-validation: `kfold`
-or `runs-kfold` (pooled over the folds), `foldsK`, `chunkS` (chunk seconds). The table's tuned cell of
-`--protocol` is used for every variant. Selection and early stopping use validation data only; the test
-uses every window once per run. Rows already in `--out` are kept, so the script resumes after an
-interruption; CPU seconds are the process's (one thread).
+(`--label-smoothing X`), `gapS` (a guard gap of S seconds, `--gap-seconds`), `splitN` (split seed N instead
+of the table's), `calibF` (a share F of the non-test chunks set aside to calibrate, `--calibration-fraction`),
+and cross-validation: `kfold` or `runs-kfold` (pooled over the folds), `foldsK`, `chunkS` (chunk seconds).
+The table's tuned cell of `--protocol` is used for every variant. Selection and early stopping use
+validation data only; the test uses every window once per run. Rows already in `--out` are kept, so the
+script resumes after an interruption; CPU seconds are the process's (one thread).
 `--summarize FILE ...` prints the mean ± std table of result files together.
 """
 
