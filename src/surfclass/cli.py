@@ -390,6 +390,12 @@ def train_command(
     label_smoothing: Annotated[
         float, typer.Option(help="Label smoothing of the training loss (validation and test are not smoothed).")
     ] = 0.0,
+    augment_noise: Annotated[
+        float, typer.Option(help="Std of Gaussian noise added to the standardised training windows (0: off).")
+    ] = 0.0,
+    augment_scale: Annotated[
+        float, typer.Option(help="Std of a random gain around 1 for each channel of a training window (0: off).")
+    ] = 0.0,
     seed: Annotated[int, typer.Option(help="Seed of initialisation and shuffling.")] = 0,
     ensemble: Annotated[
         int, typer.Option(help="K > 1: a cross-fitted ensemble of K members, each validated on its own fold.")
@@ -434,6 +440,8 @@ def train_command(
         monitor=monitor,
         grad_clip=grad_clip,
         label_smoothing=label_smoothing,
+        augment_noise=augment_noise,
+        augment_scale=augment_scale,
         ensemble=ensemble,
         threads=threads,
         device=device,

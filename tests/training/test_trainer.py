@@ -364,3 +364,43 @@ def test_resume_after_kill_matches_an_uninterrupted_run(fixture_workdir, tmp_pat
     a = load_file(str(run_dir / os.path.basename(result["run"]) / WEIGHTS_FILE))
     b = load_file(str(fixture_workdir / "runs" / "borealtc" / os.path.basename(reference["run"]) / WEIGHTS_FILE))
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+class RecordingModel(torch.nn.Module):
+    """A linear classifier that keeps every batch it is given."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.linear = torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(8 * 3, 4))
+        self.seen: list[torch.Tensor] = []
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        self.seen.append(x.detach().clone())
+        return self.linear(x)
+
+
+def test_augmentation_changes_training_batches_only_and_repeats_with_the_seed():
+    rng = np.random.default_rng(2)
+    windows = WindowSet(rng.normal(size=(40, 3)).astype(np.float32), np.arange(40) % 4, np.array([[0, 40]]), seq_len=8)
+    x, _ = windows.gather(np.arange(len(windows)))
+    cpu, model = torch.device("cpu"), RecordingModel()
+    no_step = torch.optim.SGD(model.parameters(), lr=0.0)
+    options = {"augment_noise": 0.1, "augment_scale": 0.2}
+    run_epoch(model, windows, len(windows), cpu, no_step, 7, **options)
+    run_epoch(model, windows, len(windows), cpu, no_step, 7, **options)
+    run_epoch(model, windows, len(windows), cpu, **options)  # validation and test: never augmented
+    first, again, evaluated = model.seen
+    torch.testing.assert_close(first, again, rtol=0, atol=0)  # the same seed draws the same augmentation
+    torch.testing.assert_close(evaluated, torch.from_numpy(x), rtol=0, atol=0)
+    order = np.random.default_rng(7).permutation(len(windows))  # the shuffled batch, before augmentation
+    plain = torch.from_numpy(x[order])
+    gain = first.std(dim=1) / plain.std(dim=1)  # per window and channel: the gain (noise blurs it a little)
+    assert not torch.equal(first, plain) and 0.1 < float(gain.std()) < 0.35
+    assert float((first - plain * gain.unsqueeze(1)).std()) == pytest.approx(0.1, rel=0.3)
+    config = TrainConfig(dataset="d", model="cnn", features="f")
+    assert replace(config, augment_noise=0.0).run_name() == config.run_name()
+    assert replace(config, augment_noise=0.1).run_name() != replace(config, augment_scale=0.1).run_name()
+    with pytest.raises(ConfigError, match="augment_scale must be >= 0 \\(0: off\\), got -0.1"):
+        replace(config, augment_scale=-0.1)
+    with pytest.raises(ConfigError, match="augmentation applies to deep models only; gbm"):
+        replace(config, model="gbm", augment_noise=0.1)

@@ -70,6 +70,10 @@ class TrainConfig:
     grad_clip: float | None = None
     #: deep models: the training loss's label smoothing (validation and test losses are never smoothed)
     label_smoothing: float = 0.0
+    #: deep models, training windows only: the std of Gaussian noise added to every (standardised) value, and
+    #: of a gain around 1 that multiplies each channel of a window (validation and test are never augmented)
+    augment_noise: float = 0.0
+    augment_scale: float = 0.0
     plateau_factor: float = 0.5
     plateau_patience: int = 5
     min_lr: float = 1e-5
@@ -98,6 +102,11 @@ class TrainConfig:
         check_grad_clip(self.grad_clip)
         if not 0 <= self.label_smoothing < 1:
             raise ConfigError(f"label_smoothing must be in [0, 1), got {self.label_smoothing}")
+        for name in ("augment_noise", "augment_scale"):
+            if not getattr(self, name) >= 0:
+                raise ConfigError(f"{name} must be >= 0 (0: off), got {getattr(self, name)}")
+            if getattr(self, name) and is_baseline(self.model):
+                raise ConfigError(f"augmentation applies to deep models only; {self.model} is a classical baseline")
         if self.ensemble < 1:
             raise ConfigError(f"ensemble must be >= 1 (1: a single model), got {self.ensemble}")
         if self.label_smoothing and is_baseline(self.model):
@@ -165,9 +174,10 @@ class TrainConfig:
         """Directory name: readable fields plus a hash of everything that changes the result.
 
         The hash covers the resolved parameters and weight decay, so a changed default makes a new run;
-        `resample_train`, `monitor`, `grad_clip`, `label_smoothing` and `ensemble` enter it only when not at
-        their defaults, so runs from before those options keep their names. `threads`, `device` and `log` never
-        enter it: a run trained on more threads, another device or with TensorBoard logs is the same run."""
+        `resample_train`, `monitor`, `grad_clip`, `label_smoothing`, the augmentation and `ensemble` enter it
+        only when not at their defaults, so runs from before those options keep their names. `threads`,
+        `device` and `log` never enter it: a run trained on more threads, another device or with TensorBoard
+        logs is the same run."""
         identity = {k: v for k, v in self.to_dict().items() if k not in ("threads", "device", "log")}
         if not self.resample_train:
             del identity["resample_train"]
@@ -175,8 +185,9 @@ class TrainConfig:
             del identity["monitor"]
         if self.grad_clip is None:
             del identity["grad_clip"]
-        if not self.label_smoothing:
-            del identity["label_smoothing"]
+        for name in ("label_smoothing", "augment_noise", "augment_scale"):
+            if not getattr(self, name):
+                del identity[name]
         identity.update(params=self.resolved_params(), weight_decay=self.resolved_weight_decay)
         protocol = self.split.protocol
         kind = f"{self.model}x{self.ensemble}" if self.ensemble > 1 else self.model

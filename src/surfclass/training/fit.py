@@ -32,6 +32,17 @@ def autocast(device: torch.device) -> torch.autocast:
     return torch.autocast(device_type=device.type, dtype=torch.bfloat16, enabled=device.type == "cuda")
 
 
+def augment(x: torch.Tensor, noise: float, scale: float, generator: torch.Generator) -> torch.Tensor:
+    """Training windows (batch, seq_len, channels) with each channel of a window multiplied by a gain drawn
+    from N(1, scale²), then Gaussian noise of std `noise` added to every value (drawn by `generator`, on CPU)."""
+    batch, _, channels = x.shape
+    if scale:
+        x = x * (1.0 + scale * torch.randn(batch, 1, channels, generator=generator)).to(x.device)
+    if noise:
+        x = x + (noise * torch.randn(x.shape, generator=generator)).to(x.device)
+    return x
+
+
 def run_epoch(
     model: nn.Module,
     windows: Windows,
@@ -41,10 +52,13 @@ def run_epoch(
     seed: int | None = None,
     grad_clip: float | None = None,
     label_smoothing: float = 0.0,
+    augment_noise: float = 0.0,
+    augment_scale: float = 0.0,
 ) -> tuple[float, np.ndarray]:
     """One pass over `windows`: trains when an optimizer is given (shuffled with `seed`; each step's
     gradients rescaled to a global L2 norm of at most `grad_clip` when given; the loss smoothed by
-    `label_smoothing`, in training only).
+    `label_smoothing` and the windows augmented by `augment` with `augment_noise` and `augment_scale`, drawn
+    from `seed` too, in training only).
 
     Returns the mean cross-entropy and the predicted class of every window (in window order when
     not training).
@@ -53,10 +67,14 @@ def run_epoch(
     model.train(training)
     loss_fn = nn.CrossEntropyLoss(reduction="sum", label_smoothing=label_smoothing if training else 0.0)
     total, seen, predictions = 0.0, 0, []
+    augmenting = training and (augment_noise > 0 or augment_scale > 0)
+    generator = torch.Generator().manual_seed(seed if seed is not None else 0) if augmenting else None
     with torch.set_grad_enabled(training):
         for x, y in windows.batches(batch_size, shuffle=training, seed=seed):
             inputs = torch.from_numpy(x).to(device, non_blocking=True)
             targets = torch.from_numpy(y).to(device, non_blocking=True)
+            if augmenting:
+                inputs = augment(inputs, augment_noise, augment_scale, generator)
             with autocast(device):
                 logits = model(inputs)
                 loss = loss_fn(logits.float(), targets)
@@ -153,6 +171,8 @@ class Fitter:
             seed=self.config.seed * 100_003 + number,
             grad_clip=self.config.grad_clip,
             label_smoothing=self.config.label_smoothing,
+            augment_noise=self.config.augment_noise,
+            augment_scale=self.config.augment_scale,
         )
         val_loss, val_pred = run_epoch(self.model, val, self.config.batch_size, self.device)
         record = {

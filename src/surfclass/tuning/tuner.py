@@ -67,6 +67,8 @@ DEFAULT_TRAINING = (
     "improving_window",
     "monitor",
     "label_smoothing",
+    "augment_noise",
+    "augment_scale",
     "plateau_factor",
     "plateau_patience",
     "min_lr",
