@@ -396,6 +396,9 @@ def train_command(
     augment_scale: Annotated[
         float, typer.Option(help="Std of a random gain around 1 for each channel of a training window (0: off).")
     ] = 0.0,
+    ema_decay: Annotated[
+        float, typer.Option(help="> 0: validate and keep a moving average of the weights with this decay per step.")
+    ] = 0.0,
     seed: Annotated[int, typer.Option(help="Seed of initialisation and shuffling.")] = 0,
     ensemble: Annotated[
         int, typer.Option(help="K > 1: a cross-fitted ensemble of K members, each validated on its own fold.")
@@ -442,6 +445,7 @@ def train_command(
         label_smoothing=label_smoothing,
         augment_noise=augment_noise,
         augment_scale=augment_scale,
+        ema_decay=ema_decay,
         ensemble=ensemble,
         threads=threads,
         device=device,

@@ -400,7 +400,56 @@ def test_augmentation_changes_training_batches_only_and_repeats_with_the_seed():
     config = TrainConfig(dataset="d", model="cnn", features="f")
     assert replace(config, augment_noise=0.0).run_name() == config.run_name()
     assert replace(config, augment_noise=0.1).run_name() != replace(config, augment_scale=0.1).run_name()
-    with pytest.raises(ConfigError, match="augment_scale must be >= 0 \\(0: off\\), got -0.1"):
+    with pytest.raises(ConfigError, match=r"augment_scale must be >= 0 \(0: off\), got -0.1"):
         replace(config, augment_scale=-0.1)
     with pytest.raises(ConfigError, match="augmentation applies to deep models only; gbm"):
         replace(config, model="gbm", augment_noise=0.1)
+
+
+def test_weight_averaging_keeps_a_moving_average_of_every_step_and_resumes_exactly():
+    from surfclass.training.fit import Fitter
+
+    rng = np.random.default_rng(3)
+    data = rng.normal(size=(96, 3)).astype(np.float32)
+    windows = WindowSet(data, np.arange(96) % 4 // 1 % 4, np.array([[0, 96]]), seq_len=8)
+    config = TrainConfig(dataset="d", model="cnn", features="f", batch_size=16, ema_decay=0.8, lr=0.05)
+    cpu = torch.device("cpu")
+
+    def linear() -> torch.nn.Module:
+        torch.manual_seed(0)
+        return torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(8 * 3, 4))
+
+    fitter = Fitter(linear(), config, cpu)
+    state = FitState(max_epochs=3)
+    fitter.epoch(windows, windows, state)
+    # the slow reference: the same steps by hand, averaging after each (the first copies the weights)
+    model = linear()
+    optimizer = torch.optim.AdamW(model.parameters(), lr=0.05, weight_decay=config.resolved_weight_decay)
+    average = None
+    for x, y in windows.batches(16, shuffle=True, seed=config.seed * 100_003 + 1):
+        optimizer.zero_grad()
+        loss = torch.nn.functional.cross_entropy(model(torch.from_numpy(x)), torch.from_numpy(y), reduction="sum")
+        (loss / len(y)).backward()
+        optimizer.step()
+        weights = {k: v.detach().clone() for k, v in model.state_dict().items()}
+        average = weights if average is None else {k: 0.8 * average[k] + 0.2 * weights[k] for k in weights}
+    for name, value in average.items():
+        torch.testing.assert_close(fitter.evaluated.state_dict()[name], value, rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(state.best_state[name], value, rtol=1e-5, atol=1e-6)  # epoch 1 is the best
+        assert not torch.equal(fitter.model.state_dict()[name], value)  # the raw weights are not the average
+    # a snapshot continues the average exactly
+    tensors, extra = fitter.snapshot(state)
+    tensors = {k: v.clone() for k, v in tensors.items()}  # as checkpoint files hold them: nothing shared
+    extra = json.loads(json.dumps(extra))
+    assert any(k.startswith("ema.") for k in tensors)
+    resumed = Fitter(linear(), config, cpu)
+    resumed_state = resumed.restore(tensors, extra)
+    fitter.epoch(windows, windows, state)
+    resumed.epoch(windows, windows, resumed_state)
+    for name, value in fitter.evaluated.state_dict().items():
+        torch.testing.assert_close(resumed.evaluated.state_dict()[name], value, rtol=0, atol=0)
+    assert state.history[-1]["val_loss"] == resumed_state.history[-1]["val_loss"]
+    assert replace(config, ema_decay=0.0).run_name() == replace(config, ema_decay=0.0, seed=0).run_name()
+    assert replace(config, ema_decay=0.0).run_name() != config.run_name()
+    with pytest.raises(ConfigError, match=r"ema_decay must be in \[0, 1\) \(0: off\), got 1.0"):
+        replace(config, ema_decay=1.0)

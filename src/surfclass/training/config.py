@@ -74,6 +74,9 @@ class TrainConfig:
     #: of a gain around 1 that multiplies each channel of a window (validation and test are never augmented)
     augment_noise: float = 0.0
     augment_scale: float = 0.0
+    #: deep models: > 0 validates, keeps and bundles an exponential moving average of the weights, updated
+    #: after every step with this decay (0: the weights themselves)
+    ema_decay: float = 0.0
     plateau_factor: float = 0.5
     plateau_patience: int = 5
     min_lr: float = 1e-5
@@ -107,6 +110,10 @@ class TrainConfig:
                 raise ConfigError(f"{name} must be >= 0 (0: off), got {getattr(self, name)}")
             if getattr(self, name) and is_baseline(self.model):
                 raise ConfigError(f"augmentation applies to deep models only; {self.model} is a classical baseline")
+        if not 0 <= self.ema_decay < 1:
+            raise ConfigError(f"ema_decay must be in [0, 1) (0: off), got {self.ema_decay}")
+        if self.ema_decay and is_baseline(self.model):
+            raise ConfigError(f"weight averaging applies to deep models only; {self.model} is a classical baseline")
         if self.ensemble < 1:
             raise ConfigError(f"ensemble must be >= 1 (1: a single model), got {self.ensemble}")
         if self.label_smoothing and is_baseline(self.model):
@@ -174,7 +181,7 @@ class TrainConfig:
         """Directory name: readable fields plus a hash of everything that changes the result.
 
         The hash covers the resolved parameters and weight decay, so a changed default makes a new run;
-        `resample_train`, `monitor`, `grad_clip`, `label_smoothing`, the augmentation and `ensemble` enter it
+        `resample_train`, `monitor`, `grad_clip`, `label_smoothing`, augmentation, `ema_decay` and `ensemble` enter it
         only when not at their defaults, so runs from before those options keep their names. `threads`,
         `device` and `log` never enter it: a run trained on more threads, another device or with TensorBoard
         logs is the same run."""
@@ -185,7 +192,7 @@ class TrainConfig:
             del identity["monitor"]
         if self.grad_clip is None:
             del identity["grad_clip"]
-        for name in ("label_smoothing", "augment_noise", "augment_scale"):
+        for name in ("label_smoothing", "augment_noise", "augment_scale", "ema_decay"):
             if not getattr(self, name):
                 del identity[name]
         identity.update(params=self.resolved_params(), weight_decay=self.resolved_weight_decay)

@@ -54,11 +54,12 @@ def run_epoch(
     label_smoothing: float = 0.0,
     augment_noise: float = 0.0,
     augment_scale: float = 0.0,
+    after_step: Callable[[], None] | None = None,
 ) -> tuple[float, np.ndarray]:
     """One pass over `windows`: trains when an optimizer is given (shuffled with `seed`; each step's
     gradients rescaled to a global L2 norm of at most `grad_clip` when given; the loss smoothed by
     `label_smoothing` and the windows augmented by `augment` with `augment_noise` and `augment_scale`, drawn
-    from `seed` too, in training only).
+    from `seed` too, in training only). `after_step` runs after every optimizer step.
 
     Returns the mean cross-entropy and the predicted class of every window (in window order when
     not training).
@@ -84,6 +85,8 @@ def run_epoch(
                 if grad_clip is not None:
                     nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
                 optimizer.step()
+                if after_step is not None:
+                    after_step()
             total += float(loss.detach())
             seen += len(y)
             predictions.append(logits.argmax(dim=1).cpu().numpy())
@@ -143,7 +146,9 @@ def improves(monitor: str, record: dict[str, Any], state: FitState) -> bool:
 
 
 class Fitter:
-    """A model with its AdamW optimizer and ReduceLROnPlateau schedule (on the monitored metric)."""
+    """A model with its AdamW optimizer and ReduceLROnPlateau schedule (on the monitored metric), and with
+    `ema_decay` an exponential moving average of its weights (`AveragedModel`) that is validated and kept
+    in their place."""
 
     def __init__(self, model: nn.Module, config: TrainConfig, device: torch.device) -> None:
         self.model = model.to(device)
@@ -157,6 +162,20 @@ class Fitter:
             patience=config.plateau_patience,
             min_lr=config.min_lr,
         )
+        self.averaged = None
+        if config.ema_decay:
+            from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+
+            multi_avg_fn = get_ema_multi_avg_fn(config.ema_decay)
+            self.averaged = AveragedModel(self.model, multi_avg_fn=multi_avg_fn, use_buffers=True)
+
+    @property
+    def evaluated(self) -> nn.Module:
+        """The weights that are validated and kept: the moving average when there is one."""
+        return self.model if self.averaged is None else self.averaged.module
+
+    def average(self) -> None:
+        self.averaged.update_parameters(self.model)
 
     def epoch(self, train: Windows, val: Windows, state: FitState) -> dict[str, Any]:
         """Train one epoch, validate, step the schedule and update `state`; returns the epoch's record."""
@@ -173,8 +192,9 @@ class Fitter:
             label_smoothing=self.config.label_smoothing,
             augment_noise=self.config.augment_noise,
             augment_scale=self.config.augment_scale,
+            after_step=None if self.averaged is None else self.average,
         )
-        val_loss, val_pred = run_epoch(self.model, val, self.config.batch_size, self.device)
+        val_loss, val_pred = run_epoch(self.evaluated, val, self.config.batch_size, self.device)
         record = {
             "epoch": number,
             "train_loss": train_loss,
@@ -184,7 +204,7 @@ class Fitter:
         self.scheduler.step(record[self.config.monitor])
         if improves(self.config.monitor, record, state):
             state.best_loss, state.best_epoch = val_loss, number
-            state.best_state = {k: v.detach().clone() for k, v in self.model.state_dict().items()}
+            state.best_state = {k: v.detach().clone() for k, v in self.evaluated.state_dict().items()}
         record.update(lr=self.optimizer.param_groups[0]["lr"], seconds=time.perf_counter() - began)
         state.history.append(record)
         state.max_epochs = extended_limit(self.config, number, state.max_epochs, state.best_epoch)
@@ -198,6 +218,7 @@ class Fitter:
             **prefixed("best", state.best_state),
             **prefixed("optim", optim_tensors),
             "rng.torch": torch.get_rng_state(),
+            **({} if self.averaged is None else prefixed("ema", self.averaged.state_dict())),
         }
         extra = {
             "history": state.history,
@@ -215,6 +236,8 @@ class Fitter:
         optimizer_from_state(self.optimizer, unprefixed("optim", tensors), extra["optimizer"])
         self.scheduler.load_state_dict(extra["scheduler"])
         torch.set_rng_state(tensors["rng.torch"])
+        if self.averaged is not None:
+            self.averaged.load_state_dict(unprefixed("ema", tensors))
         return FitState(
             max_epochs=extra["max_epochs"],
             history=extra["history"],

@@ -69,6 +69,7 @@ DEFAULT_TRAINING = (
     "label_smoothing",
     "augment_noise",
     "augment_scale",
+    "ema_decay",
     "plateau_factor",
     "plateau_patience",
     "min_lr",
