@@ -670,3 +670,19 @@ def test_a_kfold_reproduction_tunes_every_fold_on_its_own_part_and_pools_their_t
     assert "## kfold protocol" in table and "3-fold cross-validation over 4-s chunks" in table
     assert "| kfold fold 2 | cnn |" in table
     assert reproduce(config, workdir).pending() == 0
+
+
+def test_a_weight_averaging_budget_reaches_the_deep_cells_final_trainings_only():
+    from surfclass.reproduce.report import averaging_text
+    from surfclass.reproduce.runner import cell_train_config
+
+    averaging = replace(TINY, ema_decay=0.99)
+    assert averaging.key != TINY.key and replace(averaging, ema_decay=0.0).key == TINY.key
+    assert averaging.for_tuning() == TINY and averaging.for_baselines() == TINY
+    cnn = TrainConfig(dataset="borealtc", model="cnn", features="set_1")
+    gbm = TrainConfig(dataset="borealtc", model="gbm", features="set_1")
+    assert cell_train_config(averaging, cnn, 6.5).ema_decay == 0.99
+    assert cell_train_config(averaging, gbm, 6.5).ema_decay == 0.0
+    assert averaging_text(0.99) == "; weights averaged (EMA, decay 0.99 per step)" and averaging_text(0.0) == ""
+    with pytest.raises(ConfigError, match=r"ema_decay must be in \[0, 1\) \(0: off\), got 1.0"):
+        replace(TINY, ema_decay=1.0)

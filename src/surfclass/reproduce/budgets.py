@@ -41,6 +41,8 @@ class Budget:
     grad_clip: float | None = None
     #: deep models' final trainings: K > 1 trains each as a cross-fitted ensemble of K members
     ensemble: int = 1
+    #: deep models' final trainings: > 0 keeps a moving average of the weights with this decay (`--ema-decay`)
+    ema_decay: float = 0.0
     #: how every study draws its first trials (`surfclass.tuning.tuner.DESIGNS`): `random` or `sobol`
     tuning_design: str = "random"
     #: each set's stage-2 study starts from the best points of the sets before it on its view (same protocol,
@@ -50,6 +52,8 @@ class Budget:
     def __post_init__(self) -> None:
         check_monitor(self.monitor)
         check_grad_clip(self.grad_clip)
+        if not 0 <= self.ema_decay < 1:
+            raise ConfigError(f"ema_decay must be in [0, 1) (0: off), got {self.ema_decay}")
         if self.tuning_design not in ("random", "sobol"):
             raise ConfigError(f"tuning_design must be random or sobol, not {self.tuning_design!r}")
 
@@ -64,8 +68,8 @@ class Budget:
     def key(self) -> str:
         """Name plus a hash of the numbers: records of an edited budget are never mixed with the old ones.
 
-        `resample_train`, `monitor`, `grad_clip`, `ensemble`, `tuning_design` and `warm_start` enter the hash only
-        when not at their defaults, so budgets from before those options keep their keys."""
+        `resample_train`, `monitor`, `grad_clip`, `ensemble`, `ema_decay`, `tuning_design` and `warm_start` enter
+        the hash only when not at their defaults, so budgets from before those options keep their keys."""
         numbers = self.to_dict()
         if not self.resample_train:
             del numbers["resample_train"]
@@ -75,6 +79,8 @@ class Budget:
             del numbers["grad_clip"]
         if self.ensemble == 1:
             del numbers["ensemble"]
+        if not self.ema_decay:
+            del numbers["ema_decay"]
         if self.tuning_design == "random":
             del numbers["tuning_design"]
         if not self.warm_start:
@@ -82,20 +88,21 @@ class Budget:
         return f"{self.name}-{sha256_json(numbers)[:8]}"
 
     def for_tuning(self) -> Budget:
-        """The budget whose studies and window lengths this one shares: the same but for `monitor` and
-        `ensemble`, which only the final trainings use, and `warm_start` (a warm stage-2 study has a name and
-        identity of its own; stage 1 and the first set of each view are the cold ones)."""
-        return replace(self, monitor=DEFAULT_MONITOR, ensemble=1, warm_start=False)
+        """The budget whose studies and window lengths this one shares: the same but for `monitor`, `ensemble`
+        and `ema_decay`, which only the final trainings use, and `warm_start` (a warm stage-2 study has a name
+        and identity of its own; stage 1 and the first set of each view are the cold ones)."""
+        return replace(self, monitor=DEFAULT_MONITOR, ensemble=1, ema_decay=0.0, warm_start=False)
 
     def for_baselines(self) -> Budget:
-        """The budget whose baseline cells this one shares: baselines neither resample, monitor, clip nor
-        form ensembles, and do not tune."""
+        """The budget whose baseline cells this one shares: baselines neither resample, monitor, clip, form
+        ensembles nor average weights, and do not tune."""
         return replace(
             self,
             resample_train=False,
             monitor=DEFAULT_MONITOR,
             grad_clip=None,
             ensemble=1,
+            ema_decay=0.0,
             tuning_design="random",
             warm_start=False,
         )

@@ -267,6 +267,11 @@ def ensemble_text(members: int) -> str:
     return f"; each deep model a cross-fitted ensemble of {members} members (validated on their own fold)"
 
 
+def averaging_text(ema_decay: float) -> str:
+    """The budget line's words for weight averaging: nothing without it."""
+    return "" if not ema_decay else f"; weights averaged (EMA, decay {ema_decay:g} per step)"
+
+
 def markdown(
     reproduction: Reproduction,
     meta: dict[str, Any],
@@ -292,7 +297,8 @@ def markdown(
         f" {budget['params_epochs']} epochs per set (TPE, Hyperband, proxy split); training {budget['epochs']}"
         f" (+{budget['extend_epochs']}) epochs, early stop {budget['early_stopping']} on the validation"
         f" {MONITOR_TEXT[budget.get('monitor', 'val_loss')]}, batch {budget['batch_size']}"
-        f"{clip_text(budget.get('grad_clip'))}{ensemble_text(budget.get('ensemble', 1))};"
+        f"{clip_text(budget.get('grad_clip'))}{ensemble_text(budget.get('ensemble', 1))}"
+        f"{averaging_text(budget.get('ema_decay', 0.0))};"
         f" one training window every {budget['stride_seconds']:g} s ({strides}); test uses every window.",
         f"- Seeds: {meta['seeds']} training seed(s) per cell (0..{meta['seeds'] - 1}); tuning seed 0;"
         f" split seed {meta['split_seed']}.",

@@ -136,7 +136,8 @@ def is_deep(model: str) -> bool:
 
 def cell_train_config(budget: Budget, cell: TrainConfig, rate: float) -> TrainConfig:
     """A cell's training (its model, set, split, tuned length, parameters, lr and seed) on `budget`'s schedule,
-    stride and options; the deep models' options (resampling, clipping, ensembles) leave the baselines alone."""
+    stride and options; the deep models' options (resampling, clipping, ensembles, weight averaging) leave the
+    baselines alone."""
     deep = is_deep(cell.model)
     return replace(
         cell,
@@ -150,6 +151,7 @@ def cell_train_config(budget: Budget, cell: TrainConfig, rate: float) -> TrainCo
         monitor=budget.monitor,
         grad_clip=budget.grad_clip if deep else None,
         ensemble=budget.ensemble if deep else 1,
+        ema_decay=budget.ema_decay if deep else 0.0,
     )
 
 
