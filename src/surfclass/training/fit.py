@@ -175,6 +175,7 @@ class Fitter:
         return self.model if self.averaged is None else self.averaged.module
 
     def average(self) -> None:
+        """Fold the current weights into the moving average (after every optimizer step)."""
         self.averaged.update_parameters(self.model)
 
     def epoch(self, train: Windows, val: Windows, state: FitState) -> dict[str, Any]:
