@@ -67,11 +67,11 @@ def test_budget_keys_stay_and_a_resampling_budget_passes_it_on(workdir):
         "paper": "paper-0a68c38c",
         "fast": "fast-8c2951b6",
         "smoke": "smoke-c968540f",
-        "recipe": "recipe-b981921d",
+        "recipe": "recipe-bf66e1e7",
     }
     recipe = BUDGETS["recipe"]  # the fast schedule with the knobs measured to help
-    assert replace(recipe, name="fast", monitor="val_loss", ensemble=1) == BUDGETS["fast"]
-    assert (recipe.ensemble, recipe.monitor) == (4, "val_accuracy")
+    assert replace(recipe, name="fast", monitor="val_loss", ensemble=1, ema_decay=0.0) == BUDGETS["fast"]
+    assert (recipe.ensemble, recipe.monitor, recipe.ema_decay) == (4, "val_accuracy", 0.99)
     resampling = replace(TINY, resample_train=True)
     assert resampling.key != TINY.key
     config = replace(finished_config(), budget=resampling, protocols=("paper",), seeds=1, models=("cnn", "gbm"))

@@ -116,10 +116,10 @@ BUDGETS: dict[str, Budget] = {
     "fast": Budget("fast", 4, 4, 6, 4, 24, 24, 6, 4, 0.4),
     # minutes for a whole table: checks that every step runs, not what the models can do
     "smoke": Budget("smoke", 2, 3, 2, 3, 3, 0, 3, 3, 1.0),
-    # `fast` plus the two knobs measured to help (results/ablations): every deep cell a cross-fitted ensemble
+    # `fast` plus the three knobs measured to help (results/ablations): every deep cell a cross-fitted ensemble
     # of 4, each member keeping the weights of its best validation accuracy (BorealTC CNN, seeds 0-2: +3.3
-    # points on the mean of the six sets, for 3.2x the CPU)
-    "recipe": Budget("recipe", 4, 4, 6, 4, 24, 24, 6, 4, 0.4, monitor="val_accuracy", ensemble=4),
+    # points on the mean of the six sets, for 3.2x the CPU) and averaging its weights (+0.6 more, 1.16x)
+    "recipe": Budget("recipe", 4, 4, 6, 4, 24, 24, 6, 4, 0.4, monitor="val_accuracy", ensemble=4, ema_decay=0.99),
 }
 
 
