@@ -124,7 +124,7 @@ BUDGETS: dict[str, Budget] = {
 
 
 #: the budget fields that may be 0 (no extension round, every row); the other numbers must be positive
-MAY_BE_ZERO = ("extend_epochs", "stride_seconds")
+MAY_BE_ZERO = ("extend_epochs", "stride_seconds", "ema_decay")
 
 
 def get_budget(spec: str) -> Budget:
