@@ -24,14 +24,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import torch
-from safetensors.torch import load_file
 from scipy.special import softmax
 
+import surfclass
 from surfclass.datasets.store import PreparedDataset
 from surfclass.evaluation.calibration import expected_calibration_error, fit_temperature
 from surfclass.evaluation.chunks import assign_chunks
-from surfclass.inference.bundle import build_model
-from surfclass.inference.meta import BUNDLE_FILE, WEIGHTS_FILE
 from surfclass.io import read_json, write_json_atomic
 from surfclass.reproduce.runner import table_cell_config
 from surfclass.training import train
@@ -41,9 +39,7 @@ from surfclass.training.trainer import config_window_data
 
 def role_logits(config, prepared: PreparedDataset, run_dir: Path) -> dict[str, tuple[np.ndarray, ...]]:
     """Per role (val, test): the bundle's logits, the labels and each window's chunk."""
-    meta = read_json(run_dir / BUNDLE_FILE)
-    model = build_model(meta)
-    model.load_state_dict(load_file(run_dir / WEIGHTS_FILE))
+    model = surfclass.load(run_dir).model  # the bare network: its logits, before the bundle's temperature
     data = config_window_data(config, prepared)
     out = {}
     for role in ("val", "test"):

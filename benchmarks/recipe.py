@@ -37,45 +37,45 @@ from surfclass.reproduce.runner import table_cell_config
 from surfclass.training import TrainConfig, train
 from surfclass.training.crossval import cross_validate
 
+#: numbered knobs: name → (TrainConfig or SplitConfig, field, type of the number)
+NUMBERED_KNOBS: dict[str, tuple[str, str, type]] = {
+    "ensemble": ("train", "ensemble", int),
+    "smooth": ("train", "label_smoothing", float),
+    "noise": ("train", "augment_noise", float),
+    "scale": ("train", "augment_scale", float),
+    "ema": ("train", "ema_decay", float),
+    "gap": ("split", "gap_seconds", float),
+    "folds": ("split", "folds", int),
+    "chunk": ("split", "chunk_seconds", float),
+    "split": ("split", "seed", int),
+    "calib": ("split", "calibration_fraction", float),
+}
+#: knobs without a number: name → (TrainConfig or SplitConfig, field, value)
+NAMED_KNOBS: dict[str, tuple[str, str, Any]] = {
+    "accuracy": ("train", "monitor", "val_accuracy"),
+    "resampled": ("train", "resample_train", True),
+    "kfold": ("split", "protocol", "kfold"),
+    "runs-kfold": ("split", "protocol", "runs-kfold"),
+}
+
 
 def variant_changes(variant: str) -> tuple[dict[str, Any], dict[str, Any]]:
     """The TrainConfig and SplitConfig fields a variant sets, e.g. `ensemble5+accuracy` or `kfold+chunk5`."""
-    train_changes: dict[str, Any] = {}
-    split_changes: dict[str, Any] = {}
+    changes: dict[str, dict[str, Any]] = {"train": {}, "split": {}}
     for knob in variant.split("+"):
         number = re.fullmatch(r"([a-z-]+?)(\d+(?:\.\d+)?)?", knob)
         name, value = (number.group(1), number.group(2)) if number else (knob, None)
         if knob == "single":
             continue
-        if name == "ensemble" and value:
-            train_changes["ensemble"] = int(value)
-        elif knob == "accuracy":
-            train_changes["monitor"] = "val_accuracy"
-        elif knob == "resampled":
-            train_changes["resample_train"] = True
-        elif name == "smooth" and value:
-            train_changes["label_smoothing"] = float(value)
-        elif name == "gap" and value:
-            split_changes["gap_seconds"] = float(value)
-        elif knob in ("kfold", "runs-kfold"):
-            split_changes["protocol"] = knob
-        elif name == "folds" and value:
-            split_changes["folds"] = int(value)
-        elif name == "chunk" and value:
-            split_changes["chunk_seconds"] = float(value)
-        elif name == "split" and value:
-            split_changes["seed"] = int(value)
-        elif name == "noise" and value:
-            train_changes["augment_noise"] = float(value)
-        elif name == "scale" and value:
-            train_changes["augment_scale"] = float(value)
-        elif name == "ema" and value:
-            train_changes["ema_decay"] = float(value)
-        elif name == "calib" and value:
-            split_changes["calibration_fraction"] = float(value)
+        if knob in NAMED_KNOBS:
+            target, field, setting = NAMED_KNOBS[knob]
+        elif name in NUMBERED_KNOBS and value:
+            target, field, kind = NUMBERED_KNOBS[name]
+            setting = kind(value)
         else:
             raise SystemExit(f"unknown knob {knob!r} in variant {variant!r}")
-    return train_changes, split_changes
+        changes[target][field] = setting
+    return changes["train"], changes["split"]
 
 
 def run_variant(config: TrainConfig, workdir: Path) -> dict[str, Any]:

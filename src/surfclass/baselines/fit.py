@@ -60,9 +60,9 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
     prepared = PreparedDataset.open(config.dataset, workdir)
     view_name = prepared.definition.feature_set(config.features).view
     seq_len = config.seq_len or prepared.definition.default_seq_len(view_name, SEQ_LEN_OF)
-    strides = {"train": config.train_stride, "val": config.train_stride, "calibration": config.train_stride}
     fit_role = config.split.calibration_role  # the windows that fit the temperature and threshold
-    roles = ("train", "val", "test", *(("calibration",) if fit_role == "calibration" else ()))
+    roles = config.split.run_roles
+    strides = {role: config.train_stride for role in roles if role != "test"}
     data = window_data(prepared, config.features, config.split, seq_len, roles=roles, strides=strides)
     train, classes = data.windows["train"], prepared.classes
     missing = [classes[k] for k in sorted(set(range(len(classes))) - set(np.unique(train.labels).tolist()))]

@@ -15,7 +15,7 @@ from typing import Any
 
 from surfclass.errors import ConfigError
 from surfclass.io import read_mapping, sha256_json
-from surfclass.training.config import DEFAULT_MONITOR, check_grad_clip, check_monitor
+from surfclass.training.config import DEFAULT_MONITOR, check_ema_decay, check_grad_clip, check_monitor
 
 
 @dataclass(frozen=True)
@@ -52,8 +52,7 @@ class Budget:
     def __post_init__(self) -> None:
         check_monitor(self.monitor)
         check_grad_clip(self.grad_clip)
-        if not 0 <= self.ema_decay < 1:
-            raise ConfigError(f"ema_decay must be in [0, 1) (0: off), got {self.ema_decay}")
+        check_ema_decay(self.ema_decay)
         if self.tuning_design not in ("random", "sobol"):
             raise ConfigError(f"tuning_design must be random or sobol, not {self.tuning_design!r}")
 

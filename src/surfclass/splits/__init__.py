@@ -106,6 +106,11 @@ class SplitConfig:
         return self.protocol in ("runs", "runs-kfold")
 
     @property
+    def run_roles(self) -> tuple[str, ...]:
+        """The roles a trained run has windows of: train, val, test, and calibration when set aside."""
+        return ("train", "val", "test", "calibration") if self.calibration_fraction else ("train", "val", "test")
+
+    @property
     def calibration_role(self) -> str:
         """The role whose windows fit the temperature and rejection threshold: `calibration` when set aside,
         else `val`."""

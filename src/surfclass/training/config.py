@@ -26,6 +26,12 @@ def check_grad_clip(grad_clip: float | None) -> None:
         raise ConfigError(f"grad_clip must be > 0, or unset for no clipping; got {grad_clip}")
 
 
+def check_ema_decay(ema_decay: float) -> None:
+    """A ConfigError unless `ema_decay` is 0 (no weight averaging) or a decay in (0, 1)."""
+    if not 0 <= ema_decay < 1:
+        raise ConfigError(f"ema_decay must be in [0, 1) (0: off), got {ema_decay}")
+
+
 def check_monitor(monitor: str) -> None:
     """A ConfigError unless `monitor` is one of `MONITORS`."""
     if monitor not in MONITORS:
@@ -110,8 +116,7 @@ class TrainConfig:
                 raise ConfigError(f"{name} must be >= 0 (0: off), got {getattr(self, name)}")
             if getattr(self, name) and is_baseline(self.model):
                 raise ConfigError(f"augmentation applies to deep models only; {self.model} is a classical baseline")
-        if not 0 <= self.ema_decay < 1:
-            raise ConfigError(f"ema_decay must be in [0, 1) (0: off), got {self.ema_decay}")
+        check_ema_decay(self.ema_decay)
         if self.ema_decay and is_baseline(self.model):
             raise ConfigError(f"weight averaging applies to deep models only; {self.model} is a classical baseline")
         if self.ensemble < 1:

@@ -167,14 +167,14 @@ def config_window_data(config: TrainConfig, prepared: PreparedDataset, scaled: S
     """The windows a run trains, validates and tests on, and calibrates on when its split sets calibration
     chunks aside (scaled by `scaled` when given)."""
     view_name = prepared.definition.feature_set(config.features).view
-    calibration = ("calibration",) if config.split.calibration_role == "calibration" else ()
+    roles = config.split.run_roles
     return window_data(
         prepared,
         config.features,
         config.split,
         config.seq_len or prepared.definition.default_seq_len(view_name, config.model),
-        roles=("train", "val", "test", *calibration),
-        strides={"train": config.train_stride, "val": config.train_stride, "calibration": config.train_stride},
+        roles=roles,
+        strides={role: config.train_stride for role in roles if role != "test"},
         resampled=("train",) if config.resample_train else (),
         scaled=scaled,
     )
@@ -339,7 +339,8 @@ def finish_run(
     test = data.windows["test"]
     val_logits, val_labels = val
     logits, labels = {"val": val_logits, "test": test_logits}, {"val": val_labels, "test": test.labels}
-    if "calibration" in data.windows:
+    role = config.split.calibration_role
+    if role == "calibration":
         device = next(model.parameters()).device
         logits["calibration"] = predict_logits(model, data.windows["calibration"], config.batch_size, device)
         labels["calibration"] = data.windows["calibration"].labels
@@ -354,7 +355,6 @@ def finish_run(
     metrics["calibration"] = calibration_report(temperature, logits, labels, fitted_on)
     calibrated = {role: softmax(values / temperature, axis=1) for role, values in logits.items()}
     probabilities = calibrated["test"].astype(np.float32)  # what the bundle predicts
-    role = config.split.calibration_role
     threshold = rejection_threshold(max_probability(calibrated[role]), FALSE_REJECTION)
     metrics["rejection"] = rejection_report(threshold, calibrated, labels, FALSE_REJECTION)
     predictions = predictions_frame(test, probabilities, prepared.classes)
