@@ -198,6 +198,8 @@ def test_a_budget_file_starts_from_a_named_budget_or_gives_every_field(tmp_path)
         ("name: x\nbase: fast\ngrad_clip: high\n", "grad_clip must be a number or null, not 'high'"),
         ("name: x\nbase: fast\ngrad_clip: -1\n", "grad_clip must be > 0, or unset for no clipping; got -1"),
         ("name: x\nbase: fast\nema_decay: 1.5\n", "ema_decay must be in [0, 1) (0: off), got 1.5"),
+        ("name: x\nbase: fast\nema_decay: high\n", "ema_decay must be a number, not 'high'"),
+        ("name: x\nbase: fast\nstride_seconds: wide\n", "stride_seconds must be a number of seconds, not 'wide'"),
         ("- 1\n", "a budget file holds a mapping of budget fields to values"),
         ("name: [\n", "cannot read budget file"),
     ],

@@ -163,7 +163,8 @@ def read_budget(path: Path) -> Budget:
         optional = kind == "float | None"
         is_number = isinstance(value, int | float) and not isinstance(value, bool)
         if kind in ("float", "float | None") and not is_number and not (optional and value is None):
-            expected = "a number or null" if optional else "a number of seconds"
+            unit = " of seconds" if field_name.endswith("_seconds") else ""
+            expected = "a number or null" if optional else f"a number{unit}"
             raise ConfigError(f"{path}: {field_name} must be {expected}, not {value!r}")
         if kind == "bool" and not isinstance(value, bool):
             raise ConfigError(f"{path}: {field_name} must be true or false, not {value!r}")
