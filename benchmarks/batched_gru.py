@@ -3,8 +3,8 @@
 `torch.func.vmap` has no batching rule for `aten::gru`, so `surfclass bench train --members` cannot batch the
 GRU's members. This times the obvious hand-written alternative: the input projections of all members in one
 einsum, then per step one batched matmul of the hidden states. Forward and backward of a batch of 256 random
-windows (32 inputs, hidden 64, the default GRU's sizes), one thread, CPU milliseconds (median of 5); the
-batched last hidden state is checked against the K GRUs first.
+windows (32 inputs, hidden 64, the default GRU's sizes), one thread, CPU milliseconds (median of 5,
+timed by `surfclass.bench.windows.measure`); the batched last hidden state is checked against the K GRUs first.
 
     python benchmarks/batched_gru.py [--members 1 4 8] [--lengths 8 80]
 """
@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
+from functools import partial
 
 import torch
 from torch import Tensor, nn
+
+from surfclass.bench.windows import measure
 
 BATCH, INPUTS, HIDDEN = 256, 32, 64
 
@@ -45,12 +47,8 @@ def batched_step(x: Tensor, weights: list[Tensor]) -> None:
 
 
 def median_ms(step, *args, repeats: int = 5) -> float:
-    step(*args)
-    times = []
-    for _ in range(repeats):
-        began = time.process_time()
-        step(*args)
-        times.append(time.process_time() - began)
+    """Median CPU milliseconds of `step(*args)` over `repeats` calls after a warm-up one."""
+    times, _, _ = measure(partial(step, *args), repeats)
     return 1e3 * statistics.median(times)
 
 

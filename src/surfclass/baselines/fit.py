@@ -61,8 +61,7 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
     view_name = prepared.definition.feature_set(config.features).view
     seq_len = config.seq_len or prepared.definition.default_seq_len(view_name, SEQ_LEN_OF)
     fit_role = config.split.calibration_role  # the windows that fit the temperature and threshold
-    roles = config.split.run_roles
-    strides = {role: config.train_stride for role in roles if role != "test"}
+    roles, strides = config.split.run_roles, config.role_strides
     data = window_data(prepared, config.features, config.split, seq_len, roles=roles, strides=strides)
     train, classes = data.windows["train"], prepared.classes
     missing = [classes[k] for k in sorted(set(range(len(classes))) - set(np.unique(train.labels).tolist()))]

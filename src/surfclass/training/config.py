@@ -135,6 +135,11 @@ class TrainConfig:
             raise ConfigError(f"--log logs the epochs of deep models only; {self.model} is a classical baseline")
 
     @property
+    def role_strides(self) -> dict[str, int]:
+        """The window stride of each role the run has windows of: `train_stride` for all but test (every window)."""
+        return {role: self.train_stride for role in self.split.run_roles if role != "test"}
+
+    @property
     def resolved_weight_decay(self) -> float:
         if self.weight_decay is not None:
             return self.weight_decay

@@ -167,14 +167,13 @@ def config_window_data(config: TrainConfig, prepared: PreparedDataset, scaled: S
     """The windows a run trains, validates and tests on, and calibrates on when its split sets calibration
     chunks aside (scaled by `scaled` when given)."""
     view_name = prepared.definition.feature_set(config.features).view
-    roles = config.split.run_roles
     return window_data(
         prepared,
         config.features,
         config.split,
         config.seq_len or prepared.definition.default_seq_len(view_name, config.model),
-        roles=roles,
-        strides={role: config.train_stride for role in roles if role != "test"},
+        roles=config.split.run_roles,
+        strides=config.role_strides,
         resampled=("train",) if config.resample_train else (),
         scaled=scaled,
     )
