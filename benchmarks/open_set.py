@@ -7,10 +7,11 @@ For each class in turn, the table's tuned cell (`surfclass.reproduce.runner.tabl
 is trained on the other classes only: their training windows (the scaler too), validation windows for early
 stopping, the temperature and the rejection threshold (5 % of validation windows). The held-out class's test
 windows are then scored against the known classes' test windows with three scores: the maximum calibrated
-probability (what bundles reject with), the energy score and the Mahalanobis distance on the penultimate layer
-(class means and a shared covariance of training windows). Reported per held-out class: AUROC, FPR at 95 % TPR,
-and at the stored threshold the known-class accuracy (all windows and accepted ones), the known windows
-rejected and the unknown windows accepted. Rows already in `--out` are kept (the script resumes).
+probability (what bundles reject with by default), the energy score and the Mahalanobis score on the penultimate
+layer (class means and a shared covariance of training windows; `train --rejection mahalanobis`). Reported per
+held-out class: AUROC, FPR at 95 % TPR, and at each bundle score's threshold (5 % of the validation windows'
+scores) the known-class accuracy (all windows and accepted ones), the known windows rejected and the unknown
+windows accepted. Rows already in `--out` are kept (the script resumes).
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ from surfclass.datasets.store import PreparedDataset
 from surfclass.evaluation.calibration import calibration_figures, fit_temperature
 from surfclass.evaluation.open_set import (
     FALSE_REJECTION,
-    MahalanobisScorer,
     detection_figures,
     energy_score,
     max_probability,
@@ -39,25 +39,23 @@ from surfclass.evaluation.open_set import (
 )
 from surfclass.io import read_json, write_json_atomic
 from surfclass.models import create_model
+from surfclass.models.rejection import MahalanobisScore
 from surfclass.reproduce.runner import table_cell_config
 from surfclass.splits import get_split
 from surfclass.splits.scaling import fit_scaler, scale
 from surfclass.training.config import TrainConfig
-from surfclass.training.fit import FitState, Fitter, fit, predict_logits
+from surfclass.training.fit import FitState, Fitter, fit, predict_array
 from surfclass.windows import WindowSet
 
 SCORES = ("max_probability", "energy", "mahalanobis")
 
 
 def logits_and_features(model: torch.nn.Module, windows: WindowSet, batch_size: int) -> tuple[np.ndarray, np.ndarray]:
-    """The logits and the penultimate activations (the input of `model.head`) of every window."""
-    captured: list[np.ndarray] = []
-    hook = model.head.register_forward_pre_hook(lambda _, inputs: captured.append(inputs[0].detach().numpy()))
-    try:
-        logits = predict_logits(model, windows, batch_size, torch.device("cpu"))
-    finally:
-        hook.remove()
-    return logits, np.concatenate(captured)
+    """The logits and the penultimate activations (`model.embed`, the input of `model.head`) of every window."""
+    model.eval()
+    features = predict_array(model.embed, windows, batch_size, torch.device("cpu"))
+    with torch.no_grad():
+        return model.head(torch.from_numpy(features)).numpy(), features
 
 
 def held_out_row(config: TrainConfig, prepared: PreparedDataset, held: int) -> dict[str, Any]:
@@ -91,7 +89,12 @@ def held_out_row(config: TrainConfig, prepared: PreparedDataset, held: int) -> d
     temperature = fit_temperature(val_logits, val.labels)
     threshold = rejection_threshold(max_probability(softmax(val_logits / temperature, axis=1)), FALSE_REJECTION)
     _, train_features = logits_and_features(model, train, config.batch_size)
-    mahalanobis = MahalanobisScorer(train_features, train.labels)
+    mahalanobis = MahalanobisScore.fit(train_features, train.labels, len(known))
+    with torch.no_grad():
+        mahalanobis_threshold = rejection_threshold(
+            mahalanobis(torch.from_numpy(logits_and_features(model, val, config.batch_size)[1])).numpy(),
+            FALSE_REJECTION,
+        )
     scores: dict[str, dict[str, np.ndarray]] = {}
     probabilities = {}
     for name, windows in (("known", test_known), ("unknown", test_unknown)):
@@ -100,9 +103,12 @@ def held_out_row(config: TrainConfig, prepared: PreparedDataset, held: int) -> d
         scores[name] = {
             "max_probability": max_probability(probabilities[name]),
             "energy": energy_score(logits / temperature),
-            "mahalanobis": mahalanobis(penultimate),
+            "mahalanobis": mahalanobis(torch.from_numpy(penultimate)).detach().numpy(),
         }
     known = rejection_figures(probabilities["known"], test_known.labels, threshold)
+    by_distance = rejection_figures(
+        probabilities["known"], test_known.labels, mahalanobis_threshold, scores["known"]["mahalanobis"]
+    )
     return {
         "held_out": classes[held],
         "known_test_windows": len(test_known),
@@ -114,27 +120,40 @@ def held_out_row(config: TrainConfig, prepared: PreparedDataset, held: int) -> d
         "known_accepted_accuracy": known["accepted_accuracy"],
         "known_rejected": known["rejected"],
         "unknown_accepted": float((scores["unknown"]["max_probability"] >= threshold).mean()),
+        "mahalanobis_threshold": mahalanobis_threshold,
+        "mahalanobis_known_rejected": by_distance["rejected"],
+        "mahalanobis_known_accepted_accuracy": by_distance["accepted_accuracy"],
+        "mahalanobis_unknown_accepted": float((scores["unknown"]["mahalanobis"] >= mahalanobis_threshold).mean()),
         "known_ece": calibration_figures(probabilities["known"], test_known.labels)["ece"],
         **{score: detection_figures(scores["known"][score], scores["unknown"][score]) for score in SCORES},
     }
 
 
 def summary(rows: list[dict[str, Any]]) -> str:
-    """A markdown table: one line per held-out class, then the mean."""
-    head = "| held-out class | " + " | ".join(f"AUROC {s}" for s in SCORES) + " | FPR@95 MSP | known acc (accepted) |"
-    lines = [head, "|" + "---|" * (len(SCORES) + 3)]
+    """A markdown table: one line per held-out class, then the mean. At the thresholds: MSP / Mahalanobis."""
+    head = (
+        "| held-out class | " + " | ".join(f"AUROC {s}" for s in SCORES) + " | FPR@95 MSP | known rejected | "
+        "unknown accepted | known acc (accepted) |"
+    )
+    lines = [head, "|" + "---|" * (len(SCORES) + 5)]
+    pairs = (("known_rejected", "mahalanobis_known_rejected"), ("unknown_accepted", "mahalanobis_unknown_accepted"))
     for row in [*rows, None]:
         if row is None:
-            mean = {s: statistics.fmean(r[s]["auroc"] for r in rows) for s in SCORES}
-            fpr = statistics.fmean(r["max_probability"]["fpr_at_95_tpr"] for r in rows)
-            accuracy = statistics.fmean(r["known_accuracy"] for r in rows)
-            accepted = statistics.fmean(r["known_accepted_accuracy"] for r in rows)
-            cells = ["**mean**", *(f"{mean[s]:.3f}" for s in SCORES), f"{fpr:.3f}", f"{accuracy:.4f} ({accepted:.4f})"]
+            mean = {key: statistics.fmean(r[key] for r in rows) for pair in pairs for key in pair}
+            cells = [
+                "**mean**",
+                *(f"{statistics.fmean(r[s]['auroc'] for r in rows):.3f}" for s in SCORES),
+                f"{statistics.fmean(r['max_probability']['fpr_at_95_tpr'] for r in rows):.3f}",
+                *(f"{mean[a]:.3f} / {mean[b]:.3f}" for a, b in pairs),
+                f"{statistics.fmean(r['known_accuracy'] for r in rows):.4f} "
+                f"({statistics.fmean(r['known_accepted_accuracy'] for r in rows):.4f})",
+            ]
         else:
             cells = [
                 row["held_out"],
                 *(f"{row[s]['auroc']:.3f}" for s in SCORES),
                 f"{row['max_probability']['fpr_at_95_tpr']:.3f}",
+                *(f"{row[a]:.3f} / {row[b]:.3f}" for a, b in pairs),
                 f"{row['known_accuracy']:.4f} ({row['known_accepted_accuracy']:.4f})",
             ]
         lines.append("| " + " | ".join(cells) + " |")

@@ -22,7 +22,7 @@ from surfclass.datasets import list_datasets
 from surfclass.datasets.store import PreparedDataset, dataset_info, prepare
 from surfclass.errors import ConfigError, SurfclassError
 from surfclass.io import read_mapping
-from surfclass.models import BASELINES
+from surfclass.models import BASELINES, MAX_PROBABILITY
 from surfclass.paths import resolve_workdir
 from surfclass.progress import STDERR
 from surfclass.splits import PROTOCOLS, ROLES, SplitConfig, get_split, split_path
@@ -403,6 +403,14 @@ def train_command(
     ensemble: Annotated[
         int, typer.Option(help="K > 1: a cross-fitted ensemble of K members, each validated on its own fold.")
     ] = 1,
+    rejection: Annotated[
+        str,
+        typer.Option(
+            metavar=choices("max_probability", "mahalanobis"),
+            help="The score below whose threshold a window is `unknown`: the top calibrated probability, or (deep "
+            "models) minus the Mahalanobis distance of the penultimate layer to the nearest class mean.",
+        ),
+    ] = "max_probability",
     folds: FoldsOption = 5,
     threads: Annotated[int | None, typer.Option(help="PyTorch CPU threads.")] = None,
     device: Annotated[str, typer.Option(metavar=choices("auto", "cpu", "cuda"), help="Where to compute.")] = "auto",
@@ -447,6 +455,7 @@ def train_command(
         augment_scale=augment_scale,
         ema_decay=ema_decay,
         ensemble=ensemble,
+        rejection=rejection,
         threads=threads,
         device=device,
         log=log,
@@ -780,7 +789,8 @@ def evaluate_command(
     if "rejection" in metrics:
         rejection = metrics["rejection"]
         console.print(
-            f"rejection (threshold {rejection['threshold']:.3f}): {rejection['rejected']:.1%} of the windows unknown, "
+            f"rejection ({rejection.get('score', 'max_probability')} threshold {rejection['threshold']:.4g}): "
+            f"{rejection['rejected']:.1%} of the windows unknown, "
             f"accuracy of the others {rejection['accepted_accuracy']:.4f}"
         )
 
@@ -833,10 +843,17 @@ def predict_command(
     ] = False,
     reject: Annotated[
         bool,
-        typer.Option(help="Label `unknown` the windows whose top probability is below the bundle's threshold."),
+        typer.Option(
+            help="Label `unknown` the windows whose score (the top probability, or the Mahalanobis score of a bundle "
+            "trained with --rejection mahalanobis) is below the bundle's threshold."
+        ),
     ] = False,
     threshold: Annotated[
-        float | None, typer.Option(help="Rejection threshold instead of the bundle's (a probability, with --reject).")
+        float | None,
+        typer.Option(
+            help="Rejection threshold instead of the bundle's (with --reject): a probability, or a Mahalanobis "
+            "score <= 0."
+        ),
     ] = None,
     smooth: Annotated[
         str | None,
@@ -858,8 +875,13 @@ def predict_command(
         predictor = load(bundle)
     predictor.check_rates = not any_rate
     if threshold is not None:
-        if not (reject and 0.0 <= threshold <= 1.0):
+        if predictor.rejection_score == MAX_PROBABILITY and not (reject and 0.0 <= threshold <= 1.0):
             raise ConfigError(f"--threshold {threshold} needs --reject and a probability in [0, 1]")
+        if predictor.rejection_score != MAX_PROBABILITY and not (reject and threshold <= 0.0):
+            raise ConfigError(
+                f"--threshold {threshold} needs --reject and a {predictor.rejection_score} score <= 0 (this bundle's "
+                f"is {predictor.rejection_threshold():.4g})"
+            )
         predictor.threshold = threshold
     plan = predictor.inputs
     frames = {plan.clock.name: read_csv_input(input_file)}
@@ -914,6 +936,7 @@ def export_command(
         console.print(
             f"onnxruntime vs PyTorch on {check['windows']} synthetic windows: max |Δ logits| "
             f"{check['max_abs_logits']:.2e}, max |Δ probabilities| {check['max_abs_probabilities']:.2e}"
+            + (f", max relative |Δ score| {check['max_rel_scores']:.2e}" if "max_rel_scores" in check else "")
         )
     else:
         console.print(f"not checked: {check}")

@@ -38,8 +38,9 @@ def fixture_work(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return root / "work"
 
 
-def trained(work: Path, model: str, features: str, seq_len: int) -> Path:
-    config = TrainConfig(
+def tiny_config(model: str, features: str, seq_len: int, **options) -> TrainConfig:
+    """One epoch on every 20th window of the synthetic BorealTC fixture (5-s chunks), one thread."""
+    return TrainConfig(
         dataset="borealtc",
         model=model,
         features=features,
@@ -49,8 +50,12 @@ def trained(work: Path, model: str, features: str, seq_len: int) -> Path:
         extend_epochs=0,
         train_stride=20,
         threads=1,
+        **options,
     )
-    return train(config, workdir=work, progress=False).path
+
+
+def trained(work: Path, model: str, features: str, seq_len: int, **options) -> Path:
+    return train(tiny_config(model, features, seq_len, **options), workdir=work, progress=False).path
 
 
 @pytest.fixture(scope="session")

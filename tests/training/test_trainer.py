@@ -258,7 +258,8 @@ def test_bundle_round_trip_gives_identical_predictions(fixture_workdir, tmp_path
     )
     rejection = result.metrics["rejection"]
     assert evaluated["rejection"]["rejected"] == pytest.approx(rejection["test"]["rejected"], abs=1e-3)
-    assert f"rejection (threshold {rejection['threshold']:.3f})" in printed.stdout
+    assert f"rejection (max_probability threshold {rejection['threshold']:.4g})" in printed.stdout
+    assert evaluated["rejection"]["score"] == rejection["score"] == "max_probability"
     with pytest.raises(ConfigError, match=r"windows must have shape \(batch, 20, 11\)"):
         predictor.predict_proba(np.zeros((2, 19, 11)))
     meta = json.loads((result.path / "bundle.json").read_text())

@@ -51,7 +51,7 @@ PARAMETERS: dict[str, Any] = {
     "delay": 0.05,  # seconds an IMU sample waits for the joint states of its time
     "reset_after": 1.0,  # stamps jumping back by more than this (s) restart the stream
     "frame_id": "base_link",  # frame_id of the published classifications
-    "reject": True,  # publish `unknown` when the top probability is below the bundle's threshold
+    "reject": True,  # publish `unknown` when the window's score is below the bundle's threshold
     "smoothing": "",  # "ema[:SECONDS]" or "hmm[:SWITCHES_PER_SECOND]" over consecutive estimates; "" for none
     **{f"joints.{channel}": source for channel, source in DEFAULT_JOINTS.items()},
     **{f"scales.{channel}": 1.0 for channel in DEFAULT_JOINTS},
@@ -146,7 +146,8 @@ def split_streams(plan: InputPlan) -> tuple[Source | None, Source | None]:
 @dataclass(frozen=True)
 class Estimate:
     """The surface at one clock-stream sample: its time (s), the class name (`unknown` when rejected), the class
-    probabilities and the score (the top probability)."""
+    probabilities and the score rejection compares with the threshold (the top probability, or the Mahalanobis
+    score of a bundle trained with `--rejection mahalanobis`)."""
 
     time: float
     label: str
@@ -156,7 +157,7 @@ class Estimate:
 
 def hypotheses(estimate: Estimate, classes: Sequence[str]) -> list[tuple[str, float]]:
     """The (class_id, score) pairs of a published Classification: every class with its probability, after
-    (`unknown`, top probability) when the estimate was rejected."""
+    (`unknown`, its score) when the estimate was rejected."""
     scores = list(zip(classes, estimate.probabilities.tolist(), strict=True))
     return [("unknown", float(estimate.score)), *scores] if estimate.label == "unknown" else scores
 

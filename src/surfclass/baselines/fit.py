@@ -26,7 +26,7 @@ from surfclass.evaluation.plots import plot_confusion, plot_reliability
 from surfclass.inference.meta import BUNDLE_FILE, FORMAT_VERSION, bundle_meta, library_versions
 from surfclass.inference.predictor import BATCH_SIZE
 from surfclass.io import write_json_atomic
-from surfclass.models import baseline_module
+from surfclass.models import MAX_PROBABILITY, baseline_module
 from surfclass.progress import STDERR
 from surfclass.training.config import TrainConfig
 from surfclass.training.data import window_data
@@ -83,8 +83,9 @@ def fit_baseline(config: TrainConfig, run_dir: Path, workdir: str | Path | None,
     fitted_on = "calibration chunks (no model trained on them)" if fit_role == "calibration" else "validation windows"
     metrics["calibration"] = calibration_report(temperature, logits, labels, fitted_on)
     probabilities = {role: tempered(p, temperature) for role, p in raw.items()}  # what the bundle predicts
-    threshold = rejection_threshold(max_probability(probabilities[fit_role]), FALSE_REJECTION)
-    metrics["rejection"] = rejection_report(threshold, probabilities, labels, FALSE_REJECTION)
+    scores = {role: max_probability(p) for role, p in probabilities.items()}
+    threshold = rejection_threshold(scores[fit_role], FALSE_REJECTION)
+    metrics["rejection"] = rejection_report(MAX_PROBABILITY, threshold, probabilities, labels, scores, FALSE_REJECTION)
     metrics["training"] = {
         **model.summary(),
         "best_val_loss": metrics["val"]["loss"],

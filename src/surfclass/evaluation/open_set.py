@@ -1,10 +1,12 @@
 """Knowing what the model does not know: out-of-distribution scores, the rejection threshold and its figures.
 
 A score is high for windows like the training classes and low for others. Bundles reject with the maximum
-(calibrated) class probability, which every runtime has; the energy score (log-sum-exp of the calibrated
-logits) and a Mahalanobis distance on the penultimate layer are compared with it in the open-set evaluation
-(`benchmarks/open_set.py`). The threshold is the `false_rejection` quantile of the validation windows' scores,
-so that share of known-class windows is rejected; no unknown-class data is needed to choose it.
+(calibrated) class probability by default, which every runtime has, or (`train --rejection mahalanobis`) with
+minus the Mahalanobis distance of the penultimate layer to the class means (`surfclass.models.rejection`),
+which their runtimes compute beside the logits; the energy score (log-sum-exp of the calibrated logits) is
+compared with both in the open-set evaluation (`benchmarks/open_set.py`). The threshold is the
+`false_rejection` quantile of the held-out windows' scores, so that share of known-class windows is rejected;
+no unknown-class data is needed to choose it.
 """
 
 from __future__ import annotations
@@ -30,24 +32,6 @@ def energy_score(logits: NDArray) -> NDArray:
     return logsumexp(np.asarray(logits, dtype=np.float64), axis=1)
 
 
-class MahalanobisScorer:
-    """Minus the smallest Mahalanobis distance of a feature vector to the class means (one shared covariance,
-    fitted on training features)."""
-
-    def __init__(self, features: NDArray, labels: NDArray) -> None:
-        features = np.asarray(features, dtype=np.float64)
-        classes = np.unique(labels)
-        self.means = np.stack([features[labels == c].mean(axis=0) for c in classes])
-        centred = features - self.means[np.searchsorted(classes, labels)]
-        covariance = centred.T @ centred / max(len(features) - 1, 1)
-        self.precision = np.linalg.pinv(covariance + 1e-6 * np.eye(covariance.shape[0]))
-
-    def __call__(self, features: NDArray) -> NDArray:
-        differences = np.asarray(features, dtype=np.float64)[:, None, :] - self.means[None]
-        distances = np.einsum("nkd,de,nke->nk", differences, self.precision, differences)
-        return -distances.min(axis=1)
-
-
 def rejection_threshold(scores: NDArray, false_rejection: float = FALSE_REJECTION) -> float:
     """The score below which the share `false_rejection` of the (known-class) `scores` lies."""
     if not 0.0 <= false_rejection < 1.0:
@@ -56,23 +40,28 @@ def rejection_threshold(scores: NDArray, false_rejection: float = FALSE_REJECTIO
 
 
 def rejection_report(
-    threshold: float, probabilities: dict[str, NDArray], labels: dict[str, NDArray], false_rejection: float
+    score: str,
+    threshold: float,
+    probabilities: dict[str, NDArray],
+    labels: dict[str, NDArray],
+    scores: dict[str, NDArray],
+    false_rejection: float,
 ) -> dict[str, Any]:
-    """metrics.json's `rejection` block: the threshold and, per role, the share of its (known-class) windows
-    rejected and the accuracy of the accepted ones."""
-    report: dict[str, Any] = {
-        "score": "max_probability",
-        "threshold": threshold,
-        "target_false_rejection": false_rejection,
-    }
+    """metrics.json's `rejection` block: the score's name, the threshold and, per role, the share of its
+    (known-class) windows rejected and the accuracy of the accepted ones."""
+    report: dict[str, Any] = {"score": score, "threshold": threshold, "target_false_rejection": false_rejection}
     for role, values in probabilities.items():
-        report[role] = {k: v for k, v in rejection_figures(values, labels[role], threshold).items() if k != "threshold"}
+        figures = rejection_figures(values, labels[role], threshold, scores[role])
+        report[role] = {k: v for k, v in figures.items() if k != "threshold"}
     return report
 
 
-def rejection_figures(probabilities: NDArray, labels: NDArray, threshold: float) -> dict[str, float]:
-    """At `threshold`: the share of windows rejected (`unknown`) and the accuracy of the accepted ones."""
-    accepted = max_probability(probabilities) >= threshold
+def rejection_figures(
+    probabilities: NDArray, labels: NDArray, threshold: float, scores: NDArray | None = None
+) -> dict[str, float]:
+    """At `threshold`: the share of windows rejected (`unknown`: their score, by default the top probability,
+    below it) and the accuracy of the accepted ones."""
+    accepted = (max_probability(probabilities) if scores is None else np.asarray(scores)) >= threshold
     correct = probabilities.argmax(axis=1) == labels
     return {
         "threshold": threshold,

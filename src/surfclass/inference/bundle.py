@@ -40,14 +40,18 @@ from surfclass.inference.meta import (
 )
 from surfclass.inference.predictor import BasePredictor
 from surfclass.io import save_tensors_atomic, write_json_atomic
-from surfclass.models import baseline_function, create_model, is_baseline
+from surfclass.models import MAHALANOBIS, baseline_function, create_model, is_baseline
 from surfclass.models.ensemble import Ensemble
+from surfclass.models.rejection import MahalanobisScore, ScoredModel, score_shapes, score_tensors, split_score_tensors
 from surfclass.models.temperature import with_temperature
 
 
-def save_bundle(run_dir: Path, model: torch.nn.Module, meta: dict[str, Any]) -> None:
-    """Write the weights, then bundle.json (written last: its presence marks a complete bundle)."""
-    save_tensors_atomic(run_dir / WEIGHTS_FILE, model.state_dict())
+def save_bundle(
+    run_dir: Path, model: torch.nn.Module, meta: dict[str, Any], scores: list[MahalanobisScore] | None = None
+) -> None:
+    """Write the weights (and the members' Mahalanobis statistics, if it rejects with them), then bundle.json
+    (written last: its presence marks a complete bundle)."""
+    save_tensors_atomic(run_dir / WEIGHTS_FILE, {**model.state_dict(), **score_tensors(scores or [])})
     write_json_atomic(run_dir / BUNDLE_FILE, {"format": FORMAT_VERSION, **meta, "versions": library_versions()})
 
 
@@ -58,11 +62,19 @@ class Predictor(BasePredictor):
     (`predict(frame)`, `predict_table`, `stream`).
     """
 
-    def __init__(self, model: torch.nn.Module, meta: dict[str, Any], path: Path | None = None) -> None:
+    def __init__(
+        self,
+        model: torch.nn.Module,
+        meta: dict[str, Any],
+        path: Path | None = None,
+        scores: list[MahalanobisScore] | None = None,
+    ) -> None:
         super().__init__(meta, path)
         self.model = model.eval()
         #: the model with its logits divided by the temperature: what every runtime runs
         self.calibrated_model = with_temperature(self.model, self.temperature)
+        #: for a bundle that rejects with the Mahalanobis score: the model returning (calibrated logits, score)
+        self.scored_model = ScoredModel(self.model, scores, self.temperature).eval() if scores else None
         # the training scaler's statistics per feature column (as float32, the model's input type)
         self.mean = np.asarray(meta["scaler"]["mean"], dtype=np.float32)
         self.scale = np.asarray(meta["scaler"]["scale"], dtype=np.float32)
@@ -75,6 +87,13 @@ class Predictor(BasePredictor):
     def _probabilities(self, windows: np.ndarray) -> np.ndarray:
         logits = self.calibrated_model(torch.from_numpy(self.scale_windows(windows)))
         return torch.softmax(logits, dim=-1).numpy()
+
+    @torch.inference_mode()
+    def _scored(self, windows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.scored_model is None:
+            return super()._scored(windows)
+        logits, scores = self.scored_model(torch.from_numpy(self.scale_windows(windows)))
+        return torch.softmax(logits, dim=-1).numpy(), scores.numpy()
 
 
 def weights_shapes(path: Path) -> dict[str, tuple[int, ...]]:
@@ -170,7 +189,10 @@ def check_weights(meta: dict[str, Any], weights: Path) -> None:
         raise ConfigError(
             f"{mismatch} (its model has far more parameters than the file's {len(shapes)} tensors of {numbers} numbers)"
         ) from None
-    difference = _first_difference({n: tuple(t.shape) for n, t in model.state_dict().items()}, shapes)
+    expected = {n: tuple(t.shape) for n, t in model.state_dict().items()}
+    if meta.get("rejection", {}).get("score") == MAHALANOBIS:
+        expected.update(score_shapes(model, len(meta["classes"])))
+    difference = _first_difference(expected, shapes)
     if difference is not None:
         raise ConfigError(f"{mismatch} ({difference})")
 
@@ -190,7 +212,8 @@ def load(path: str | Path) -> BasePredictor:
     check_weights(meta, weights)
     model = build_model(meta, run_dir / BUNDLE_FILE)
     try:
-        model.load_state_dict(load_file(str(weights)))
-    except (RuntimeError, OSError, SafetensorError) as exc:  # the file changed since its header was checked
+        tensors, scores = split_score_tensors(load_file(str(weights)), len(getattr(model, "members", [model])))
+        model.load_state_dict(tensors)
+    except (RuntimeError, OSError, SafetensorError, KeyError) as exc:  # the file changed since its header was checked
         raise ConfigError(f"{weights}: does not hold the weights {BUNDLE_FILE} describes ({first_line(exc)})") from None
-    return Predictor(model, meta, run_dir)
+    return Predictor(model, meta, run_dir, scores)

@@ -53,7 +53,8 @@ def evaluate_bundle(
             f"{predictor.path}: the {role} role of its {meta['split']['protocol']}-protocol split holds no window of "
             f"{predictor.seq_len} rows ({len(segments)} segment(s), the longest {longest} rows); nothing to evaluate"
         )
-    probabilities = np.concatenate([predictor.predict_proba(x) for x, _ in windows.batches(batch_size)])
+    scored = [predictor.predict_windows_scored(x) for x, _ in windows.batches(batch_size)]
+    probabilities, scores = np.concatenate([p for p, _ in scored]), np.concatenate([s for _, s in scored])
     return {
         "bundle": str(predictor.path),
         "role": role,
@@ -66,7 +67,12 @@ def evaluate_bundle(
             **calibration_figures(probabilities, windows.labels),
         },
         **(
-            {"rejection": rejection_figures(probabilities, windows.labels, predictor.threshold)}
+            {
+                "rejection": {
+                    "score": predictor.rejection_score,
+                    **rejection_figures(probabilities, windows.labels, predictor.threshold, scores),
+                }
+            }
             if predictor.threshold is not None
             else {}
         ),

@@ -21,7 +21,7 @@ from surfclass.datasets.definition import FeatureSet
 from surfclass.datasets.store import PreparedDataset, View
 from surfclass.errors import ConfigError
 from surfclass.io import read_json
-from surfclass.models import BASELINES, is_baseline, is_deep_model
+from surfclass.models import BASELINES, MAX_PROBABILITY, REJECTION_SCORES, is_baseline, is_deep_model
 from surfclass.models import BUILTIN_MODULES as BUILTIN_MODELS
 from surfclass.models.space import check_int
 from surfclass.names import check_name
@@ -248,11 +248,16 @@ def validate_meta(meta: Any, run_dir: Path | None = None, source: str | Path | N
     rejection = meta.get("rejection")
     if rejection is not None and not (
         isinstance(rejection, dict)
-        and rejection.get("score") == "max_probability"
+        and rejection.get("score") in REJECTION_SCORES
         and _is_number(rejection.get("threshold"))
-        and 0 <= rejection["threshold"] <= 1
+        and (0 <= rejection["threshold"] <= 1 if rejection["score"] == MAX_PROBABILITY else rejection["threshold"] <= 0)
     ):
-        fail("`rejection` must be an object with score 'max_probability' and a `threshold` in [0, 1]")
+        fail(
+            "`rejection` must be an object with score 'max_probability' and a `threshold` in [0, 1], or score "
+            "'mahalanobis' and a `threshold` <= 0"
+        )
+    if rejection is not None and rejection["score"] != MAX_PROBABILITY and is_baseline(meta["model"]["name"]):
+        fail(f"`rejection` score {rejection['score']!r} needs a deep model; {meta['model']['name']} is a baseline")
     if run_dir is not None:
         model = meta["model"]
         bundle_file(run_dir, model["state"].get("file") if is_baseline(model["name"]) else WEIGHTS_FILE)

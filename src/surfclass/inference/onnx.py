@@ -30,6 +30,7 @@ from surfclass.errors import ConfigError
 from surfclass.inference.meta import WEIGHTS_FILE, bundle_dir, bundle_file, first_line, validate_meta
 from surfclass.inference.predictor import BasePredictor
 from surfclass.io import replacing, sha256_file
+from surfclass.models import MAX_PROBABILITY
 
 if TYPE_CHECKING:
     from torch import nn
@@ -40,6 +41,8 @@ ONNX_FILE = "model.onnx"
 DEFAULT_OPSET = 17
 INPUT = "windows"
 OUTPUTS = ("logits", "probabilities")
+#: the third output of a bundle that rejects with the Mahalanobis score: that score per window
+SCORE = "score"
 META_KEY = "surfclass.bundle"
 WEIGHTS_KEY = "surfclass.weights_sha256"
 #: the extra that installs each optional module `require` imports (this file's, and training's tensorboard)
@@ -55,22 +58,30 @@ def require(module: str, purpose: str) -> ModuleType:
 
 
 def exported_model(predictor: Predictor) -> nn.Module:
-    """Unscaled feature windows → (logits, probabilities): the bundle's scaler, model, temperature and softmax as
-    one module (the logits are the calibrated ones, divided by the temperature)."""
+    """Unscaled feature windows → (logits, probabilities[, score]): the bundle's scaler, model, temperature and
+    softmax as one module (the logits are the calibrated ones, divided by the temperature), with the Mahalanobis
+    score for a bundle that rejects with it."""
     import torch
 
     class ExportedModel(torch.nn.Module):
         def __init__(self) -> None:
             super().__init__()
-            self.model = predictor.calibrated_model.eval()
+            self.model = (predictor.scored_model or predictor.calibrated_model).eval()
+            self.scored = predictor.scored_model is not None
             self.register_buffer("mean", torch.from_numpy(predictor.mean))
             self.register_buffer("scale", torch.from_numpy(predictor.scale))
 
-        def forward(self, windows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-            logits = self.model((windows - self.mean) / self.scale)
-            return logits, torch.softmax(logits, dim=-1)
+        def forward(self, windows: torch.Tensor) -> tuple[torch.Tensor, ...]:
+            outputs = self.model((windows - self.mean) / self.scale)
+            logits, extra = (outputs[0], outputs[1:]) if self.scored else (outputs, ())
+            return logits, torch.softmax(logits, dim=-1), *extra
 
     return ExportedModel().eval()
+
+
+def output_names(predictor: Predictor) -> list[str]:
+    """The exported model's outputs: logits and probabilities, and the score of a Mahalanobis bundle."""
+    return [*OUTPUTS, SCORE] if predictor.scored_model is not None else list(OUTPUTS)
 
 
 def synthetic_windows(predictor: BasePredictor, count: int, seed: int = 0) -> NDArray:
@@ -112,8 +123,8 @@ def onnx_bytes(predictor: Predictor, opset: int = DEFAULT_OPSET) -> bytes:
             dynamo=False,
             opset_version=opset,
             input_names=[INPUT],
-            output_names=list(OUTPUTS),
-            dynamic_axes={name: {0: "batch"} for name in (INPUT, *OUTPUTS)},
+            output_names=output_names(predictor),
+            dynamic_axes={name: {0: "batch"} for name in (INPUT, *output_names(predictor))},
         )
     model = onnx.load_from_string(buffer.getvalue())
     weights = predictor.path / WEIGHTS_FILE if predictor.path is not None else None
@@ -162,9 +173,21 @@ class OnnxPredictor(BasePredictor):
             raise ConfigError(f"{label}: its {META_KEY} metadata is not JSON ({first_line(exc)})") from None
         super().__init__(validate_meta(meta, source=f"{label} ({META_KEY} metadata)"), path)
         self.weights_sha256 = properties.get(WEIGHTS_KEY)
+        self.scored = SCORE in {output.name for output in self.session.get_outputs()}
+        if self.scored != (self.rejection_score != MAX_PROBABILITY):
+            raise ConfigError(
+                f"{label}: its outputs do not match the {self.rejection_score} rejection its metadata names; "
+                "export again"
+            )
 
     def _probabilities(self, windows: NDArray) -> NDArray:
         return self.session.run([OUTPUTS[1]], {INPUT: windows})[0]
+
+    def _scored(self, windows: NDArray) -> tuple[NDArray, NDArray]:
+        if not self.scored:
+            return super()._scored(windows)
+        probabilities, scores = self.session.run([OUTPUTS[1], SCORE], {INPUT: windows})
+        return probabilities, scores
 
     def logits(self, windows: NDArray) -> NDArray:
         """Raw model outputs (batch, classes) of unscaled float32 feature windows (batch, seq_len, features)."""
@@ -193,7 +216,8 @@ def load_onnx(path: str | Path, threads: int | None = None) -> OnnxPredictor:
 
 
 def check_export(predictor: Predictor, exported: OnnxPredictor, windows: NDArray | None = None) -> dict[str, Any]:
-    """Largest absolute differences of onnxruntime's logits and probabilities from PyTorch's on `windows`.
+    """Largest absolute differences of onnxruntime's logits and probabilities from PyTorch's on `windows` (and
+    the largest relative one of the Mahalanobis scores, for a bundle that rejects with them).
 
     Without `windows`, 256 synthetic ones drawn from the bundle's scaler statistics.
     """
@@ -202,9 +226,13 @@ def check_export(predictor: Predictor, exported: OnnxPredictor, windows: NDArray
     windows = synthetic_windows(predictor, 256) if windows is None else np.asarray(windows, dtype=np.float32)
     with torch.inference_mode():
         logits = predictor.calibrated_model(torch.from_numpy(predictor.scale_windows(windows))).numpy()
-    probabilities = predictor.predict_windows_proba(windows)
-    return {
+    probabilities, scores = predictor.predict_windows_scored(windows)
+    exported_probabilities, exported_scores = exported.predict_windows_scored(windows)
+    report = {
         "windows": len(windows),
         "max_abs_logits": float(np.abs(exported.logits(windows) - logits).max()),
-        "max_abs_probabilities": float(np.abs(exported.predict_windows_proba(windows) - probabilities).max()),
+        "max_abs_probabilities": float(np.abs(exported_probabilities - probabilities).max()),
     }
+    if predictor.scored_model is not None:
+        report["max_rel_scores"] = float((np.abs(exported_scores - scores) / np.maximum(np.abs(scores), 1.0)).max())
+    return report

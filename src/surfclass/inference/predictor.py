@@ -10,7 +10,8 @@ Two ways in:
   row seq_len − 1 on; `stream(hop)` does the same one sample at a time.
 
 Subclasses supply `_probabilities`, the model run (PyTorch in `surfclass.inference.bundle`,
-onnxruntime in `surfclass.inference.onnx`).
+onnxruntime in `surfclass.inference.onnx`), and `_scored` where the bundle rejects with a score of its own
+(the Mahalanobis score) rather than the top probability.
 """
 
 from __future__ import annotations
@@ -28,13 +29,14 @@ from surfclass.errors import ConfigError
 from surfclass.inference.features import TIME, FeatureFrame, InputPlan, compute_features, input_plan
 from surfclass.inference.smoothing import make_smoother, smooth_sequence
 from surfclass.io import replacing
+from surfclass.models import MAX_PROBABILITY
 
 if TYPE_CHECKING:
     from surfclass.inference.stream import StreamingPredictor
 
 #: windows per model call in batch prediction
 BATCH_SIZE = 4096
-#: the label of a rejected window (its top class probability below the bundle's threshold)
+#: the label of a rejected window (its score, by default its top class probability, below the bundle's threshold)
 UNKNOWN = "unknown"
 
 
@@ -47,9 +49,12 @@ class BasePredictor:
         #: refuse raw input (batch or stream) whose times do not match each stream's trained rate
         #: (within a factor `RATE_FACTOR`); set False to predict on such data anyway
         self.check_rates = True
-        #: windows whose top class probability is below this are `unknown` when rejecting (bundle.json's
-        #: `rejection.threshold`, chosen on validation windows; None for bundles without one); may be changed
+        #: windows whose score (`rejection_score`) is below this are `unknown` when rejecting (bundle.json's
+        #: `rejection.threshold`, chosen on held-out windows; None for bundles without one); may be changed
         self.threshold: float | None = meta.get("rejection", {}).get("threshold")
+        #: what rejection compares with the threshold: `max_probability` (the top calibrated class probability)
+        #: or `mahalanobis` (minus the penultimate layer's distance to the nearest class mean)
+        self.rejection_score: str = meta.get("rejection", {}).get("score", MAX_PROBABILITY)
         #: bundle.json's calibration temperature, which the model's logits (a baseline's: the logarithms of its
         #: probabilities) are divided by (1: none; ensembles keep 1, bundles written before calibration have none)
         self.temperature = float(meta["model"].get("temperature", 1.0))
@@ -93,6 +98,11 @@ class BasePredictor:
         """Class probabilities (batch, classes) of float32 raw feature windows (batch, seq_len, features)."""
         raise NotImplementedError
 
+    def _scored(self, windows: NDArray) -> tuple[NDArray, NDArray]:
+        """Class probabilities and the rejection score (batch,) of float32 raw feature windows."""
+        probabilities = self._probabilities(windows)
+        return probabilities, probabilities.max(axis=1)
+
     # --- feature windows --------------------------------------------------------------------------------------
 
     def _check(self, windows: Any) -> NDArray:
@@ -111,23 +121,36 @@ class BasePredictor:
 
     def predict_windows_proba(self, windows: NDArray, batch_size: int = BATCH_SIZE) -> NDArray:
         """Class probabilities (batch, classes) of unscaled feature windows (batch, seq_len, features) or one window."""
+        return self.predict_windows_scored(windows, batch_size)[0]
+
+    def predict_windows_scored(self, windows: NDArray, batch_size: int = BATCH_SIZE) -> tuple[NDArray, NDArray]:
+        """Class probabilities (batch, classes) and rejection scores (batch,) of unscaled feature windows."""
         windows = self._check(windows)
         out = [
-            self._probabilities(np.ascontiguousarray(windows[begin : begin + batch_size], dtype=np.float32))
+            self._scored(np.ascontiguousarray(windows[begin : begin + batch_size], dtype=np.float32))
             for begin in range(0, len(windows), batch_size)
         ]
-        return np.concatenate(out) if out else np.empty((0, len(self.classes)), dtype=np.float32)
+        if not out:
+            return np.empty((0, len(self.classes)), dtype=np.float32), np.empty(0, dtype=np.float32)
+        return np.concatenate([p for p, _ in out]), np.concatenate([s for _, s in out])
 
     def predict_windows(self, windows: NDArray, reject: bool = False) -> NDArray:
         """Class names of unscaled feature windows (`unknown` below the threshold with `reject`)."""
-        return self.labels(self.predict_windows_proba(windows), reject)
+        probabilities, scores = self.predict_windows_scored(windows)
+        return self.labels(probabilities, reject, scores=scores)
 
-    def labels(self, probabilities: NDArray, reject: bool = False) -> NDArray:
-        """The class name of each row of probabilities; with `reject`, `unknown` where the top probability is
+    def labels(self, probabilities: NDArray, reject: bool = False, *, scores: NDArray | None = None) -> NDArray:
+        """The class name of each row of probabilities; with `reject`, `unknown` where the window's score
+        (`scores`; for a bundle that rejects with the top probability, by default that of `probabilities`) is
         below `threshold`."""
         labels = np.asarray(self.classes, dtype=object)[probabilities.argmax(axis=1)]
         if reject:
-            labels[probabilities.max(axis=1) < self.rejection_threshold()] = UNKNOWN
+            if scores is None and self.rejection_score != MAX_PROBABILITY:
+                raise ConfigError(
+                    f"this bundle rejects with the {self.rejection_score} score: give the windows' scores"
+                )
+            scores = probabilities.max(axis=1) if scores is None else scores
+            labels[scores < self.rejection_threshold()] = UNKNOWN
         return labels
 
     def rejection_threshold(self) -> float:
@@ -217,8 +240,18 @@ class BasePredictor:
     ) -> NDArray:
         """Class names per window of raw input (see `features`; a plain array is feature windows), smoothed over
         consecutive windows with `smoothing` (`surfclass.inference.smoothing`), `unknown` where rejected."""
-        probabilities = self.predict_proba(data, columns=columns, hop=hop, **streams)
-        return self.labels(self.smoothed(probabilities, hop, smoothing), reject)
+        if self._is_windows(data, columns, streams):
+            windows = data
+        else:
+            windows, _ = self._frame_windows(self.features(data, columns=columns, **streams), hop)
+        probabilities, scores = self.predict_windows_scored(windows)
+        probabilities, scores = self.rejected_on(self.smoothed(probabilities, hop, smoothing), scores)
+        return self.labels(probabilities, reject, scores=scores)
+
+    def rejected_on(self, probabilities: NDArray, scores: NDArray) -> tuple[NDArray, NDArray]:
+        """(probabilities, the scores rejection compares with the threshold): the top probability of (possibly
+        smoothed) `probabilities` for a bundle that rejects with it, else each window's own `scores`."""
+        return probabilities, probabilities.max(axis=1) if self.rejection_score == MAX_PROBABILITY else scores
 
     def smoothed(self, probabilities: NDArray, hop: int, smoothing: str | None) -> NDArray:
         """Probabilities of consecutive windows `hop` rows apart, through the filter `smoothing` names (if any)."""
@@ -236,20 +269,23 @@ class BasePredictor:
         smoothing: str | None = None,
         **streams: Any,
     ) -> pd.DataFrame:
-        """One row per window of raw input: `row` and `time` of its last row, `label`, `score` (the top class
-        probability, which rejection compares with `threshold`) and `p_<class>` columns.
+        """One row per window of raw input: `row` and `time` of its last row, `label`, `score` (what rejection
+        compares with `threshold`: the top class probability, or the window's Mahalanobis score for a bundle that
+        rejects with it) and `p_<class>` columns.
 
         `row` indexes the clock stream's input; `time` is left out when that input had no time column. With
-        `smoothing`, the probabilities (and so the label and score) are those of the filter over the rows.
+        `smoothing`, the probabilities (and so the label, and the top-probability score) are those of the filter
+        over the rows.
         """
         frame = self.features(data, columns=columns, **streams)
         windows, ends = self._frame_windows(frame, hop)
-        probabilities = self.smoothed(self.predict_windows_proba(windows), hop, smoothing)
+        probabilities, scores = self.predict_windows_scored(windows)
+        probabilities, scores = self.rejected_on(self.smoothed(probabilities, hop, smoothing), scores)
         table = {"row": frame.rows[ends]}
         if frame.time is not None:
             table[TIME] = frame.time[ends]
-        table["label"] = self.labels(probabilities, reject)
-        table["score"] = probabilities.max(axis=1)
+        table["label"] = self.labels(probabilities, reject, scores=scores)
+        table["score"] = scores
         table.update({f"p_{name}": probabilities[:, k] for k, name in enumerate(self.classes)})
         return pd.DataFrame(table)
 
@@ -261,7 +297,7 @@ class BasePredictor:
         `delay` (s): how long a clock-stream sample may wait for the other streams to reach its time
         (`math.inf`: any order of the streams; see `surfclass.inference.stream`). `smoothing` filters the
         probabilities over the predictions (`surfclass.inference.smoothing`); `reject` labels a prediction
-        `unknown` when its top probability is below `threshold`.
+        `unknown` when its score (`rejection_score`) is below `threshold`.
         """
         from surfclass.inference.stream import StreamingPredictor
 

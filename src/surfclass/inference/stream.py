@@ -30,8 +30,9 @@ not text or booleans, and finite. Once a stream has `RATE_STEPS` time steps, the
 stream's trained rate within a factor 2, as in batch input (`predictor.check_rates = False` turns it off).
 
 With `smoothing`, each prediction carries the filtered probabilities (`surfclass.inference.smoothing`), equal
-to `predict_table(..., smoothing=...)` on the same samples; with `reject`, its label is `unknown` when its top
-probability is below the predictor's `threshold`.
+to `predict_table(..., smoothing=...)` on the same samples; with `reject`, its label is `unknown` when its score
+(the top probability, or the Mahalanobis score of a bundle that rejects with it) is below the predictor's
+`threshold`.
 """
 
 from __future__ import annotations
@@ -59,8 +60,9 @@ RATE_STEPS = 16
 
 
 class Prediction(NamedTuple):
-    """The class name (`unknown` when rejected), class probabilities and score (the top probability) of the
-    window ending at one clock sample (`feed` gives its time); smoothed when the stream smooths."""
+    """The class name (`unknown` when rejected), class probabilities and score (the top probability, or the
+    window's Mahalanobis score for a bundle that rejects with it) of the window ending at one clock sample (`feed`
+    gives its time); the probabilities smoothed when the stream smooths."""
 
     label: str
     probabilities: NDArray
@@ -310,8 +312,9 @@ class StreamingPredictor:
         if self._count < self._length or (self._count - self._length) % self.hop:
             return None
         window = self._ring[position + 1 : position + 1 + self._length]
-        probabilities = self.predictor._probabilities(window[None])[0]
+        probabilities, scores = self.predictor._scored(window[None])
         if self.smoother is not None:
-            probabilities = self.smoother.update(probabilities)
-        label = self.predictor.labels(probabilities[None], self.reject)[0]
-        return Prediction(str(label), probabilities, float(probabilities.max()))
+            probabilities = self.smoother.update(probabilities[0])[None]
+        probabilities, scores = self.predictor.rejected_on(probabilities, scores)
+        label = self.predictor.labels(probabilities, self.reject, scores=scores)[0]
+        return Prediction(str(label), probabilities[0], float(scores[0]))

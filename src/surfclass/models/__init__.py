@@ -9,7 +9,8 @@ functions (`baseline_function`), so the layers below `surfclass.baselines` never
     class RNNClassifier(nn.Module):
         def __init__(self, input_dim, num_classes, seq_len, *, hidden_dim=64, ...): ...
 
-Every model takes input (batch, seq_len, input_dim) float32 and returns logits (batch, num_classes).
+Every model takes input (batch, seq_len, input_dim) float32 and returns logits (batch, num_classes); its
+`embed(x)` gives the penultimate activations that its linear `head` maps to them.
 Each model module declares `DEFAULT_PARAMS` (the full untuned configuration) and `SEARCH_SPACE`
 (the tunable subset, as Params); the learning rate is not part of a model's space.
 """
@@ -115,6 +116,11 @@ def list_models() -> list[str]:
 #: the classical baselines, as given to `TrainConfig.model` / `surfclass train --model`, and the third-party
 #: package each needs (the `baselines` extra)
 BASELINES = ("gbm", "minirocket")
+#: the scores a bundle can reject unknown surfaces with: the top calibrated class probability (every model), or
+#: minus the Mahalanobis distance of a deep model's penultimate layer to the nearest class mean
+#: (`surfclass.models.rejection`)
+MAX_PROBABILITY, MAHALANOBIS = "max_probability", "mahalanobis"
+REJECTION_SCORES = (MAX_PROBABILITY, MAHALANOBIS)
 _BASELINE_REQUIRES = {"gbm": "lightgbm", "minirocket": "aeon"}
 #: what `baseline_function` hands out: where baselines are fitted into a run directory and loaded from a bundle
 _BASELINE_FUNCTIONS = {

@@ -70,9 +70,13 @@ class CNNClassifier(nn.Module):
         self.mlp = FunnelMLP(width * steps, funnel_dims(mlp_dim, mlp_factor, mlp_layers, _MLP), dropout=dropout)
         self.head = nn.Linear(self.mlp.out_dim, num_classes)
 
-    def forward(self, x: Tensor) -> Tensor:
-        """(batch, seq_len, input_dim) → logits (batch, num_classes)."""
+    def embed(self, x: Tensor) -> Tensor:
+        """(batch, seq_len, input_dim) → the penultimate activations (batch, head input) that `head` maps to logits."""
         if x.shape[1] != self.seq_len:
             raise ValueError(f"cnn was built for seq_len={self.seq_len}, got input of length {x.shape[1]}")
         features = self.conv(x.transpose(1, 2))  # (batch, channels, steps)
-        return self.head(self.mlp(features.flatten(1)))
+        return self.mlp(features.flatten(1))
+
+    def forward(self, x: Tensor) -> Tensor:
+        """(batch, seq_len, input_dim) → logits (batch, num_classes)."""
+        return self.head(self.embed(x))

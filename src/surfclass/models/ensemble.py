@@ -22,5 +22,10 @@ class Ensemble(nn.Module):
         self.members = nn.ModuleList(members)
 
     def forward(self, x: Tensor) -> Tensor:
-        log_probabilities = torch.stack([torch.log_softmax(m(x).float(), dim=-1) for m in self.members])
-        return torch.logsumexp(log_probabilities, dim=0) - math.log(len(self.members))
+        return mean_probability_logits([m(x) for m in self.members])
+
+
+def mean_probability_logits(logits: list[Tensor]) -> Tensor:
+    """The log of the mean class probability of several models' logits (its softmax is their mean probability)."""
+    log_probabilities = torch.stack([torch.log_softmax(values.float(), dim=-1) for values in logits])
+    return torch.logsumexp(log_probabilities, dim=0) - math.log(len(logits))

@@ -225,8 +225,12 @@ class MambaClassifier(nn.Module):
         self.classifier = FunnelMLP(d_model, cls_dims, dropout=dropout)
         self.head = nn.Linear(self.classifier.out_dim, num_classes)
 
-    def forward(self, x: Tensor) -> Tensor:
-        """(batch, length, input_dim) → logits (batch, num_classes)."""
+    def embed(self, x: Tensor) -> Tensor:
+        """(batch, length, input_dim) → the penultimate activations (batch, head input) of the last step."""
         h = self.encoder(x)
         last = h[:, -1] + self.block.forward_last(self.norm(h))
-        return self.head(self.classifier(self.norm_f(last)))
+        return self.classifier(self.norm_f(last))
+
+    def forward(self, x: Tensor) -> Tensor:
+        """(batch, length, input_dim) → logits (batch, num_classes)."""
+        return self.head(self.embed(x))

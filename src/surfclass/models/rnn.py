@@ -40,7 +40,11 @@ class RNNClassifier(nn.Module):
         self.gru = nn.GRU(self.encoder.out_dim, hidden_dim, num_layers=1, batch_first=True)
         self.head = nn.Linear(hidden_dim, num_classes)
 
+    def embed(self, x: Tensor) -> Tensor:
+        """(batch, seq_len, input_dim) → the last hidden state (batch, hidden_dim), which `head` maps to logits."""
+        _, h_last = self.gru(self.encoder(x))  # h_last: (1, batch, hidden_dim)
+        return h_last[0]
+
     def forward(self, x: Tensor) -> Tensor:
         """(batch, seq_len, input_dim) → logits (batch, num_classes)."""
-        _, h_last = self.gru(self.encoder(x))  # h_last: (1, batch, hidden_dim)
-        return self.head(h_last[0])
+        return self.head(self.embed(x))

@@ -92,11 +92,15 @@ class TransformerClassifier(nn.Module):
         self.classifier = FunnelMLP(d_model, cls_dims, dropout=dropout)
         self.head = nn.Linear(self.classifier.out_dim, num_classes)
 
-    def forward(self, x: Tensor) -> Tensor:
-        """(batch, length <= seq_len, input_dim) → logits (batch, num_classes)."""
+    def embed(self, x: Tensor) -> Tensor:
+        """(batch, length <= seq_len, input_dim) → the penultimate activations (batch, head input) of the CLS token."""
         if x.shape[1] + 1 > self.positions.shape[0]:
             raise ValueError(f"transformer was built for seq_len={self.positions.shape[0] - 1}, got {x.shape[1]}")
         h = self.encoder(x)
         h = torch.cat([self.cls_token.expand(h.shape[0], -1, -1), h], dim=1)
         h = self.transformer(h + self.positions[: h.shape[1]])
-        return self.head(self.classifier(h[:, 0]))
+        return self.classifier(h[:, 0])
+
+    def forward(self, x: Tensor) -> Tensor:
+        """(batch, length <= seq_len, input_dim) → logits (batch, num_classes)."""
+        return self.head(self.embed(x))

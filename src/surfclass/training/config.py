@@ -8,7 +8,15 @@ from typing import Any
 
 from surfclass.errors import ConfigError
 from surfclass.io import sha256_json
-from surfclass.models import baseline_params, canonical_name, default_params, is_baseline, model_kind
+from surfclass.models import (
+    MAX_PROBABILITY,
+    REJECTION_SCORES,
+    baseline_params,
+    canonical_name,
+    default_params,
+    is_baseline,
+    model_kind,
+)
 from surfclass.names import check_name
 from surfclass.splits import SplitConfig
 
@@ -89,6 +97,9 @@ class TrainConfig:
     seed: int = 0
     #: deep models: K > 1 trains a cross-fitted ensemble of K members (see `surfclass.training.trainer`)
     ensemble: int = 1
+    #: the score the bundle rejects unknown surfaces with: the top calibrated probability, or (deep models)
+    #: the penultimate layer's Mahalanobis score (`surfclass.models.rejection`)
+    rejection: str = MAX_PROBABILITY
     threads: int | None = None
     device: str = "auto"
     #: deep models: "tensorboard" also writes each epoch's history.csv row as TensorBoard scalars to the
@@ -121,6 +132,13 @@ class TrainConfig:
             raise ConfigError(f"weight averaging applies to deep models only; {self.model} is a classical baseline")
         if self.ensemble < 1:
             raise ConfigError(f"ensemble must be >= 1 (1: a single model), got {self.ensemble}")
+        if self.rejection not in REJECTION_SCORES:
+            raise ConfigError(f"rejection must be one of {', '.join(REJECTION_SCORES)}, not {self.rejection!r}")
+        if self.rejection != MAX_PROBABILITY and is_baseline(self.model):
+            raise ConfigError(
+                f"--rejection {self.rejection} needs a deep model's penultimate layer; {self.model} is a classical "
+                "baseline (it rejects with its top probability)"
+            )
         if self.label_smoothing and is_baseline(self.model):
             raise ConfigError(f"label smoothing applies to deep models only; {self.model} is a classical baseline")
         if self.ensemble > 1 and is_baseline(self.model):
@@ -161,6 +179,8 @@ class TrainConfig:
         raw = {**asdict(self), "split": self.split.to_dict()}
         if self.ensemble == 1:
             del raw["ensemble"]
+        if self.rejection == MAX_PROBABILITY:
+            del raw["rejection"]
         if self.log is None:
             del raw["log"]
         return raw
@@ -191,10 +211,10 @@ class TrainConfig:
         """Directory name: readable fields plus a hash of everything that changes the result.
 
         The hash covers the resolved parameters and weight decay, so a changed default makes a new run;
-        `resample_train`, `monitor`, `grad_clip`, `label_smoothing`, augmentation, `ema_decay` and `ensemble` enter it
-        only when not at their defaults, so runs from before those options keep their names. `threads`,
-        `device` and `log` never enter it: a run trained on more threads, another device or with TensorBoard
-        logs is the same run."""
+        `resample_train`, `monitor`, `grad_clip`, `label_smoothing`, augmentation, `ema_decay`, `ensemble` and
+        `rejection` enter it only when not at their defaults, so runs from before those options keep their names.
+        `threads`, `device` and `log` never enter it: a run trained on more threads, another device or with
+        TensorBoard logs is the same run."""
         identity = {k: v for k, v in self.to_dict().items() if k not in ("threads", "device", "log")}
         if not self.resample_train:
             del identity["resample_train"]

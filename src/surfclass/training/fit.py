@@ -93,15 +93,23 @@ def run_epoch(
     return total / max(seen, 1), np.concatenate(predictions) if predictions else np.empty(0, np.int64)
 
 
-@torch.no_grad()
 def predict_logits(model: nn.Module, windows: Windows, batch_size: int, device: torch.device) -> np.ndarray:
     """Logits (windows, classes) of `windows` as float32, in window order (their softmax: class probabilities)."""
     model.eval()
+    return predict_array(model, windows, batch_size, device)
+
+
+@torch.no_grad()
+def predict_array(
+    function: Callable[[torch.Tensor], torch.Tensor], windows: Windows, batch_size: int, device: torch.device
+) -> np.ndarray:
+    """`function` (a model in eval mode, its `embed`, a score) of every batch of `windows`, as float32 in window
+    order."""
     parts = []
     for x, _ in windows.batches(batch_size):
         with autocast(device):
-            logits = model(torch.from_numpy(x).to(device))
-        parts.append(logits.float().cpu().numpy())
+            values = function(torch.from_numpy(x).to(device))
+        parts.append(values.float().cpu().numpy())
     return np.concatenate(parts)
 
 

@@ -34,8 +34,9 @@ from surfclass.inference.meta import BUNDLE_FILE, bundle_meta
 from surfclass.inference.onnx import require
 from surfclass.io import read_json, write_json_atomic, write_text_atomic
 from surfclass.locks import LOCK_FILE, exclusive
-from surfclass.models import baseline_function, create_model, is_baseline
+from surfclass.models import MAHALANOBIS, baseline_function, create_model, is_baseline
 from surfclass.models.ensemble import Ensemble
+from surfclass.models.rejection import MahalanobisScore, ScoredModel
 from surfclass.paths import resolve_workdir
 from surfclass.progress import STDERR
 from surfclass.training.checkpoint import (
@@ -45,7 +46,7 @@ from surfclass.training.checkpoint import (
 )
 from surfclass.training.config import TrainConfig
 from surfclass.training.data import ScaledData, WindowData, scaled_data, window_data
-from surfclass.training.fit import FitState, Fitter, fit, pick_device, predict_logits
+from surfclass.training.fit import FitState, Fitter, fit, pick_device, predict_array, predict_logits
 
 if TYPE_CHECKING:
     from torch.utils.tensorboard import SummaryWriter
@@ -153,9 +154,9 @@ def train_locked(
     title = f"{config.dataset} {config.features} {config.model} ({config.split.protocol} protocol)"
     plot_curves(state.history, run_dir / "curves.png", title)
     status = "resumed" if checkpoints[0] else "trained"
-    return finish_run(
-        config, prepared, data, model, (val_logits, val_labels), test_logits, metrics, run_dir, title, status
-    )
+    val = (val_logits, val_labels)
+    rejection = fit_rejection(config, [model], [data], len(prepared.classes), device)
+    return finish_run(config, prepared, data, model, val, test_logits, metrics, run_dir, title, status, rejection)
 
 
 def member_dir(run_dir: Path, fold: int) -> Path:
@@ -308,7 +309,8 @@ def train_ensemble(
     title = f"{config.dataset} {config.features} {config.model} ×{config.ensemble} ({config.split.protocol} protocol)"
     status = "resumed" if any(checkpoints) else "trained"
     val = (val_logits, val_labels)
-    result = finish_run(config, prepared, data, ensemble, val, test_logits, metrics, run_dir, title, status)
+    rejection = fit_rejection(config, members, member_data, len(prepared.classes), device)
+    result = finish_run(config, prepared, data, ensemble, val, test_logits, metrics, run_dir, title, status, rejection)
     for fold in range(config.ensemble):
         clear_checkpoint(member_dir(run_dir, fold))
     return result
@@ -325,9 +327,13 @@ def finish_run(
     run_dir: Path,
     title: str,
     status: str,
+    rejection: tuple[list[MahalanobisScore], np.ndarray] | None = None,
 ) -> RunResult:
     """Calibrate, choose the rejection threshold, then write the test predictions, the confusion and reliability
     plots, metrics.json and the bundle (last: it marks the run complete).
+
+    `rejection`, for `config.rejection` = mahalanobis: the Mahalanobis statistics of each member (`fit_rejection`)
+    and their scores of the `val` windows; otherwise windows are scored by their top calibrated probability.
 
     The temperature and the threshold (which rejects `FALSE_REJECTION` of the calibrated windows) are fitted on
     windows predicted by a model that did not train on them: the split's calibration chunks when it sets them
@@ -339,8 +345,8 @@ def finish_run(
     val_logits, val_labels = val
     logits, labels = {"val": val_logits, "test": test_logits}, {"val": val_labels, "test": test.labels}
     role = config.split.calibration_role
+    device = next(model.parameters()).device
     if role == "calibration":
-        device = next(model.parameters()).device
         logits["calibration"] = predict_logits(model, data.windows["calibration"], config.batch_size, device)
         labels["calibration"] = data.windows["calibration"].labels
         temperature = fit_temperature(logits["calibration"], labels["calibration"])
@@ -354,8 +360,17 @@ def finish_run(
     metrics["calibration"] = calibration_report(temperature, logits, labels, fitted_on)
     calibrated = {role: softmax(values / temperature, axis=1) for role, values in logits.items()}
     probabilities = calibrated["test"].astype(np.float32)  # what the bundle predicts
-    threshold = rejection_threshold(max_probability(calibrated[role]), FALSE_REJECTION)
-    metrics["rejection"] = rejection_report(threshold, calibrated, labels, FALSE_REJECTION)
+    statistics: list[MahalanobisScore] = []
+    if rejection is None:
+        scores = {r: max_probability(values) for r, values in calibrated.items()}
+    else:
+        statistics, val_scores = rejection
+        scored = ScoredModel(model, statistics).to(device).eval()
+        scores = {"val": val_scores}
+        for r in logits.keys() - {"val"}:
+            scores[r] = predict_array(lambda x: scored(x)[1], data.windows[r], config.batch_size, device)
+    threshold = rejection_threshold(scores[role], FALSE_REJECTION)
+    metrics["rejection"] = rejection_report(config.rejection, threshold, calibrated, labels, scores, FALSE_REJECTION)
     predictions = predictions_frame(test, probabilities, prepared.classes)
     write_predictions(run_dir, predictions)
     chunked = assign_chunks(predictions, data.split.chunks, data.seq_len)
@@ -364,9 +379,32 @@ def finish_run(
     plot_reliability(test_logits, test.labels, temperature, run_dir / "reliability.png", f"{title}, test windows")
     write_json_atomic(run_dir / "metrics.json", metrics)
     meta = bundle_meta(config.to_dict(), prepared, data, config.resolved_params(), metrics)
-    save_bundle(run_dir, model.cpu(), meta)
+    save_bundle(run_dir, model.cpu(), meta, [s.cpu() for s in statistics])
     clear_checkpoint(run_dir)
     return RunResult(run_dir, status, metrics)
+
+
+def fit_rejection(
+    config: TrainConfig, models: list[nn.Module], member_data: list[WindowData], classes: int, device: torch.device
+) -> tuple[list[MahalanobisScore], np.ndarray] | None:
+    """For `config.rejection` = mahalanobis: each model's Mahalanobis statistics, from the penultimate activations
+    of the windows it trained on, and its scores of its own validation windows (out of fold for an ensemble's
+    members), in the order of the validation logits. None for the top-probability score."""
+    if config.rejection != MAHALANOBIS:
+        return None
+    statistics, val_scores = [], []
+    for model, data in zip(models, member_data, strict=True):
+        model.eval()
+        train = data.windows["train"]
+        embedded = predict_array(model.embed, train, config.batch_size, device)
+        try:
+            score = MahalanobisScore.fit(embedded, train.labels, classes).to(device)
+        except ValueError as exc:
+            raise ConfigError(f"--rejection mahalanobis: {exc}") from None
+        statistics.append(score)
+        val = data.windows["val"]
+        val_scores.append(predict_array(lambda x, m=model, s=score: s(m.embed(x)), val, config.batch_size, device))
+    return statistics, np.concatenate(val_scores)
 
 
 def logit_metrics(logits: np.ndarray, labels: np.ndarray, classes: list[str]) -> dict[str, Any]:
