@@ -41,7 +41,7 @@ from surfclass.inference.meta import (
 from surfclass.inference.predictor import BasePredictor
 from surfclass.io import save_tensors_atomic, write_json_atomic
 from surfclass.models import MAHALANOBIS, baseline_function, create_model, is_baseline
-from surfclass.models.ensemble import Ensemble
+from surfclass.models.ensemble import Ensemble, members_of
 from surfclass.models.rejection import MahalanobisScore, ScoredModel, score_shapes, score_tensors, split_score_tensors
 from surfclass.models.temperature import with_temperature
 
@@ -212,7 +212,7 @@ def load(path: str | Path) -> BasePredictor:
     check_weights(meta, weights)
     model = build_model(meta, run_dir / BUNDLE_FILE)
     try:
-        tensors, scores = split_score_tensors(load_file(str(weights)), len(getattr(model, "members", [model])))
+        tensors, scores = split_score_tensors(load_file(str(weights)), len(members_of(model)))
         model.load_state_dict(tensors)
     except (RuntimeError, OSError, SafetensorError, KeyError) as exc:  # the file changed since its header was checked
         raise ConfigError(f"{weights}: does not hold the weights {BUNDLE_FILE} describes ({first_line(exc)})") from None

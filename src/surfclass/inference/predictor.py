@@ -222,10 +222,13 @@ class BasePredictor:
         **streams: Any,
     ) -> NDArray:
         """Class probabilities (windows, classes) of raw input (see `features`); a plain array is feature windows."""
+        return self.predict_windows_proba(self._input_windows(data, columns, hop, streams))
+
+    def _input_windows(self, data: Any, columns: Any, hop: int, streams: dict[str, Any]) -> NDArray:
+        """Feature windows given as such, or those of raw input every `hop` rows (see `predict_proba`)."""
         if self._is_windows(data, columns, streams):
-            return self.predict_windows_proba(data)
-        windows, _ = self._frame_windows(self.features(data, columns=columns, **streams), hop)
-        return self.predict_windows_proba(windows)
+            return data
+        return self._frame_windows(self.features(data, columns=columns, **streams), hop)[0]
 
     def predict(
         self,
@@ -240,11 +243,7 @@ class BasePredictor:
     ) -> NDArray:
         """Class names per window of raw input (see `features`; a plain array is feature windows), smoothed over
         consecutive windows with `smoothing` (`surfclass.inference.smoothing`), `unknown` where rejected."""
-        if self._is_windows(data, columns, streams):
-            windows = data
-        else:
-            windows, _ = self._frame_windows(self.features(data, columns=columns, **streams), hop)
-        probabilities, scores = self.predict_windows_scored(windows)
+        probabilities, scores = self.predict_windows_scored(self._input_windows(data, columns, hop, streams))
         probabilities, scores = self.rejected_on(self.smoothed(probabilities, hop, smoothing), scores)
         return self.labels(probabilities, reject, scores=scores)
 

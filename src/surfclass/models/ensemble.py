@@ -25,6 +25,11 @@ class Ensemble(nn.Module):
         return mean_probability_logits([m(x) for m in self.members])
 
 
+def members_of(model: nn.Module) -> list[nn.Module]:
+    """An ensemble's members, or the model itself as the one member of a single model."""
+    return list(model.members) if isinstance(model, Ensemble) else [model]
+
+
 def mean_probability_logits(logits: list[Tensor]) -> Tensor:
     """The log of the mean class probability of several models' logits (its softmax is their mean probability)."""
     log_probabilities = torch.stack([torch.log_softmax(values.float(), dim=-1) for values in logits])

@@ -14,7 +14,7 @@ import torch
 from numpy.typing import NDArray
 from torch import Tensor, nn
 
-from surfclass.models.ensemble import Ensemble, mean_probability_logits
+from surfclass.models.ensemble import mean_probability_logits, members_of
 
 #: added to the covariance's diagonal before it is inverted (penultimate units can be constant, e.g. dead ReLUs)
 RIDGE = 1e-6
@@ -56,7 +56,7 @@ class ScoredModel(nn.Module):
 
     def __init__(self, model: nn.Module, scores: list[MahalanobisScore], temperature: float = 1.0) -> None:
         super().__init__()
-        self.members = list(model.members) if isinstance(model, Ensemble) else [model]
+        self.members = members_of(model)
         if len(scores) != len(self.members):
             raise ValueError(f"{len(self.members)} model(s) but {len(scores)} Mahalanobis score(s)")
         self.model = model
@@ -89,9 +89,8 @@ def split_score_tensors(tensors: dict[str, Tensor], members: int) -> tuple[dict[
 
 def score_shapes(model: nn.Module, num_classes: int) -> dict[str, tuple[int, ...]]:
     """The shapes of the `rejection.*` tensors a Mahalanobis bundle of `model` holds (its members' head widths)."""
-    members = list(model.members) if isinstance(model, Ensemble) else [model]
     shapes = {}
-    for k, member in enumerate(members):
+    for k, member in enumerate(members_of(model)):
         dim = member.head.in_features
         shapes[f"{PREFIX}{k}.whitening"], shapes[f"{PREFIX}{k}.centres"] = (dim, dim), (num_classes, dim)
     return shapes
