@@ -4,6 +4,7 @@ import csv
 import json
 import shutil
 from dataclasses import replace
+from pathlib import Path
 
 import optuna
 import pytest
@@ -209,6 +210,17 @@ def test_a_bad_budget_file_is_named_with_its_problem(tmp_path, text, message):
     with pytest.raises(ConfigError) as error:
         get_budget(str(path))
     assert str(path) in str(error.value) and message in str(error.value)
+
+
+def test_the_committed_budget_files_are_the_budgets_of_the_tables_beside_them():
+    results = Path(__file__).parents[2] / "results" / "budgets"
+    files = sorted(results.glob("*/budget.yaml"))
+    assert files, f"no budget files under {results}"
+    for path in files:
+        tables = sorted(path.parent.glob("*/table.json"))
+        assert tables, f"{path}: no table beside it"
+        for table in tables:
+            assert Budget(**json.loads(table.read_text())["budget"]).key == get_budget(str(path)).key, table
 
 
 def test_a_budget_file_with_the_numbers_of_a_budget_finds_its_records(finished, workdir, tmp_path):
