@@ -217,10 +217,11 @@ def test_the_committed_budget_files_are_the_budgets_of_the_tables_beside_them():
     files = sorted(results.glob("*/budget.yaml"))
     assert files, f"no budget files under {results}"
     for path in files:
+        key = get_budget(str(path)).key
         tables = sorted(path.parent.glob("*/table.json"))
         assert tables, f"{path}: no table beside it"
         for table in tables:
-            assert Budget(**json.loads(table.read_text())["budget"]).key == get_budget(str(path)).key, table
+            assert Budget(**json.loads(table.read_text())["budget"]).key == key, table
 
 
 def test_a_budget_file_with_the_numbers_of_a_budget_finds_its_records(finished, workdir, tmp_path):
