@@ -3,6 +3,7 @@
 import csv
 import json
 import shutil
+import subprocess
 from dataclasses import replace
 from pathlib import Path
 
@@ -334,6 +335,17 @@ def test_steps_keep_the_commit_their_process_started_with(workdir, tmp_path, mon
     monkeypatch.setattr("surfclass.reproduce.runner.stamp", lambda: {"commit": "moved-on", "machine": "m"})
     (record,) = reproduction.run()
     assert (record["commit"], record["machine"]) == (started_with["commit"], started_with["machine"])
+
+
+def test_a_source_tree_outside_git_takes_its_commit_from_the_environment(monkeypatch):
+    def no_checkout(command, **kwargs):
+        raise subprocess.CalledProcessError(128, command, stderr="fatal: not a git repository")
+
+    monkeypatch.setattr("surfclass.reproduce.provenance.subprocess.run", no_checkout)
+    monkeypatch.delenv("SURFCLASS_COMMIT", raising=False)
+    assert git_commit() == "unknown"
+    monkeypatch.setenv("SURFCLASS_COMMIT", " 860396cfbd\n")
+    assert git_commit() == "860396cfbd+export"
 
 
 def test_steps_without_a_recorded_commit_are_counted_apart():

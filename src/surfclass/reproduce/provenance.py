@@ -11,9 +11,13 @@ from typing import Any
 
 import torch
 
+#: names the commit of a source tree that is not a git checkout (an exported archive, an unpacked sdist)
+COMMIT_VARIABLE = "SURFCLASS_COMMIT"
+
 
 def git_commit() -> str:
-    """The source checkout's commit (with `+dirty` for uncommitted changes), or `unknown`."""
+    """The source checkout's commit (with `+dirty` for uncommitted changes); outside a checkout the value of
+    `$SURFCLASS_COMMIT` marked `+export`, else `unknown`."""
     folder = Path(__file__).resolve().parent
     try:
         commit = subprocess.run(
@@ -23,7 +27,8 @@ def git_commit() -> str:
             ["git", "status", "--porcelain", "--", "."], cwd=folder.parent, capture_output=True, text=True, check=True
         ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+        given = os.environ.get(COMMIT_VARIABLE, "").strip()
+        return f"{given}+export" if given else "unknown"
     return f"{commit}+dirty" if dirty else commit
 
 
