@@ -122,6 +122,39 @@ def test_a_monitoring_budget_shares_the_tuning_and_trains_anew(finished, workdir
     assert imported.pending() == 1
 
 
+def test_a_budget_that_changes_only_the_final_trainings_shares_the_tuning_of_the_budget_it_names(
+    finished, workdir, tmp_path
+):
+    from surfclass.reproduce.runner import cell_train_config
+
+    reproduction, _ = finished
+    fields = {**TINY.to_dict(), "name": "tiny_resampled", "tuning_from": "tiny", "resample_final": True}
+    path = budget_file(tmp_path, json.dumps(fields), "tiny_resampled.json")
+    resampling = get_budget(str(path))
+    assert resampling.key.startswith("tiny_resampled-") and resampling.key != TINY.key
+    assert resampling.for_tuning() == TINY and resampling.for_baselines() == TINY
+    cnn = TrainConfig(dataset="borealtc", model="cnn", features="set_1")
+    gbm = TrainConfig(dataset="borealtc", model="gbm", features="set_1")
+    assert cell_train_config(resampling, cnn, 6.5) == replace(cell_train_config(TINY, cnn, 6.5), resample_train=True)
+    assert cell_train_config(resampling, gbm, 6.5) == cell_train_config(TINY, gbm, 6.5)
+    config = replace(
+        finished_config(), budget=resampling, protocols=("paper",), models=("cnn",), feature_sets=("set_1",)
+    )
+    assert Reproduction(config, workdir).pending() == 1  # window length and study are the tiny budget's
+    (record,) = reproduce(config, workdir).cell_records()
+    (plain,) = [
+        r
+        for r in reproduction.cell_records()
+        if (r["protocol"], r["model"], r["features"]) == ("paper", "cnn", "set_1")
+    ]
+    assert record["tuning"]["study"] == plain["tuning"]["study"] and record["params"] == plain["params"]
+    for run in record["runs"]:
+        assert json.loads((workdir / run["run"] / "bundle.json").read_text())["train_config"]["resample_train"]
+    header = write_report(Reproduction(config, workdir), tmp_path)["md"].read_text()
+    assert "Budget `tiny_resampled` (the studies and window lengths of `tiny`): stage 1" in header
+    assert "the deep models' final trainings draw them from a fresh random phase per segment at each epoch" in header
+
+
 def test_a_clipping_budget_tunes_and_trains_with_clipped_gradients_and_shares_the_baselines(workdir, tmp_path):
     clipping = replace(TINY, grad_clip=0.5)
     assert clipping.key != TINY.key and replace(clipping, grad_clip=None).key == TINY.key
@@ -202,6 +235,7 @@ def test_a_budget_file_starts_from_a_named_budget_or_gives_every_field(tmp_path)
         ("name: x\nbase: fast\nema_decay: 1.5\n", "ema_decay must be in [0, 1) (0: off), got 1.5"),
         ("name: x\nbase: fast\nema_decay: high\n", "ema_decay must be a number, not 'high'"),
         ("name: x\nbase: fast\nstride_seconds: wide\n", "stride_seconds must be a number of seconds, not 'wide'"),
+        ("name: x\nbase: fast\ntuning_from: 5\n", "tuning_from must name a budget (letters, digits or _), not 5"),
         ("- 1\n", "a budget file holds a mapping of budget fields to values"),
         ("name: [\n", "cannot read budget file"),
     ],

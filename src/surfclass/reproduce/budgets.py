@@ -17,6 +17,9 @@ from surfclass.errors import ConfigError
 from surfclass.io import read_mapping, sha256_json
 from surfclass.training.config import DEFAULT_MONITOR, check_ema_decay, check_grad_clip, check_monitor
 
+#: what a budget's name may hold (it names the folders of its records)
+BUDGET_NAME = r"[A-Za-z0-9_]+"
+
 
 @dataclass(frozen=True)
 class Budget:
@@ -48,6 +51,12 @@ class Budget:
     #: each set's stage-2 study starts from the best points of the sets before it on its view (same protocol,
     #: model and test fold), enqueued as its first trials
     warm_start: bool = False
+    #: deep models' final trainings only: fresh strided windows at each epoch, as `resample_train` does for the
+    #: trainings and the tuning trials alike (so the tuning stays that of the budget without it)
+    resample_final: bool = False
+    #: the name of a budget whose studies, window lengths and baseline cells this one shares, where their
+    #: numbers but for the final trainings' options are equal (None: its own name)
+    tuning_from: str | None = None
 
     def __post_init__(self) -> None:
         check_monitor(self.monitor)
@@ -55,6 +64,10 @@ class Budget:
         check_ema_decay(self.ema_decay)
         if self.tuning_design not in ("random", "sobol"):
             raise ConfigError(f"tuning_design must be random or sobol, not {self.tuning_design!r}")
+        if self.tuning_from is not None and not (
+            isinstance(self.tuning_from, str) and re.fullmatch(BUDGET_NAME, self.tuning_from)
+        ):
+            raise ConfigError(f"tuning_from must name a budget (letters, digits or _), not {self.tuning_from!r}")
 
     def stride(self, rate: float) -> int:
         """Rows between consecutive training windows on a view sampled at `rate` Hz."""
@@ -67,8 +80,8 @@ class Budget:
     def key(self) -> str:
         """Name plus a hash of the numbers: records of an edited budget are never mixed with the old ones.
 
-        `resample_train`, `monitor`, `grad_clip`, `ensemble`, `ema_decay`, `tuning_design` and `warm_start` enter
-        the hash only when not at their defaults, so budgets from before those options keep their keys."""
+        The options after `stride_seconds` enter the hash only when not at their defaults, so budgets from
+        before those options keep their keys."""
         numbers = self.to_dict()
         if not self.resample_train:
             del numbers["resample_train"]
@@ -84,19 +97,35 @@ class Budget:
             del numbers["tuning_design"]
         if not self.warm_start:
             del numbers["warm_start"]
+        if not self.resample_final:
+            del numbers["resample_final"]
+        if self.tuning_from is None:
+            del numbers["tuning_from"]
         return f"{self.name}-{sha256_json(numbers)[:8]}"
 
     def for_tuning(self) -> Budget:
-        """The budget whose studies and window lengths this one shares: the same but for `monitor`, `ensemble`
-        and `ema_decay`, which only the final trainings use, and `warm_start` (a warm stage-2 study has a name
-        and identity of its own; stage 1 and the first set of each view are the cold ones)."""
-        return replace(self, monitor=DEFAULT_MONITOR, ensemble=1, ema_decay=0.0, warm_start=False)
+        """The budget whose studies and window lengths this one shares: the same but for `monitor`, `ensemble`,
+        `ema_decay` and `resample_final`, which only the final trainings use, `warm_start` (a warm stage-2 study
+        has a name and identity of its own; stage 1 and the first set of each view are the cold ones), and named
+        `tuning_from` where given."""
+        return replace(
+            self.shared(),
+            monitor=DEFAULT_MONITOR,
+            ensemble=1,
+            ema_decay=0.0,
+            warm_start=False,
+        )
+
+    def shared(self) -> Budget:
+        """This budget under the name of `tuning_from`, without the options that only its final trainings use
+        and `tuning_from` names apart."""
+        return replace(self, name=self.tuning_from or self.name, tuning_from=None, resample_final=False)
 
     def for_baselines(self) -> Budget:
         """The budget whose baseline cells this one shares: baselines neither resample, monitor, clip, form
         ensembles nor average weights, and do not tune."""
         return replace(
-            self,
+            self.shared(),
             resample_train=False,
             monitor=DEFAULT_MONITOR,
             grad_clip=None,
@@ -144,7 +173,7 @@ def read_budget(path: Path) -> Budget:
     if unknown:
         raise ConfigError(f"{path}: unknown budget field(s) {', '.join(unknown)}; valid: base, {', '.join(known)}")
     name = raw.get("name")
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_]+", name):
+    if not isinstance(name, str) or not re.fullmatch(BUDGET_NAME, name):
         raise ConfigError(f"{path}: 'name' must be letters, digits or _ (it names the budget's records), not {name!r}")
     if name in BUDGETS:
         raise ConfigError(f"{path}: {name!r} is a built-in budget; give this budget its own name")

@@ -267,6 +267,11 @@ def ensemble_text(members: int) -> str:
     return f"; each deep model a cross-fitted ensemble of {members} members (validated on their own fold)"
 
 
+def shared_tuning_text(tuning_from: str | None) -> str:
+    """The budget line's words for a budget that shares another's tuning: nothing without it."""
+    return f" (the studies and window lengths of `{tuning_from}`)" if tuning_from else ""
+
+
 def averaging_text(ema_decay: float) -> str:
     """The budget line's words for weight averaging: nothing without it."""
     return "" if not ema_decay else f"; weights averaged (EMA, decay {ema_decay:g} per step)"
@@ -285,6 +290,8 @@ def markdown(
     strides = ", ".join(f"{rows_} rows on `{view}`" for view, rows_ in meta["train_stride_rows"].items())
     if budget.get("resample_train"):
         strides += "; the deep models draw them from a fresh random phase per segment at each epoch"
+    elif budget.get("resample_final"):
+        strides += "; the deep models' final trainings draw them from a fresh random phase per segment at each epoch"
     lines = [
         f"# {reproduction.config.dataset}{table}",
         "",
@@ -292,7 +299,8 @@ def markdown(
         "",
         f"- Protocols: {', '.join(meta['protocols'])}. Model selection and early stopping use validation data only;"
         " the test windows are evaluated once per trained model.",
-        f"- Budget `{budget['name']}`: stage 1 (window length) {budget['seq_len_trials']} trials ×"
+        f"- Budget `{budget['name']}`{shared_tuning_text(budget.get('tuning_from'))}: stage 1 (window length)"
+        f" {budget['seq_len_trials']} trials ×"
         f" {budget['seq_len_epochs']} epochs, stage 2 (hyper-parameters + lr) {budget['params_trials']} trials ×"
         f" {budget['params_epochs']} epochs per set (TPE, Hyperband, proxy split); training {budget['epochs']}"
         f" (+{budget['extend_epochs']}) epochs, early stop {budget['early_stopping']} on the validation"

@@ -143,7 +143,7 @@ def cell_train_config(budget: Budget, cell: TrainConfig, rate: float) -> TrainCo
         cell,
         batch_size=budget.batch_size,
         train_stride=budget.stride(rate),
-        resample_train=budget.resample_train and deep,
+        resample_train=(budget.resample_train or budget.resample_final) and deep,
         epochs=budget.epochs,
         extend_epochs=budget.extend_epochs,
         early_stopping=budget.early_stopping,
