@@ -50,6 +50,16 @@ def finished(workdir):
     return reproduction, steps
 
 
+def paper_cnn_set_1(reproduction: Reproduction) -> dict:
+    """The record of the paper-protocol CNN cell of set_1."""
+    (record,) = [
+        r
+        for r in reproduction.cell_records()
+        if (r["protocol"], r["model"], r["features"]) == ("paper", "cnn", "set_1")
+    ]
+    return record
+
+
 def test_budget_strides_are_in_seconds_of_data():
     fast = get_budget("fast")
     assert fast.stride(100.0) == 40 and fast.stride(6.5) == 2
@@ -104,11 +114,7 @@ def test_a_monitoring_budget_shares_the_tuning_and_trains_anew(finished, workdir
     again = Reproduction(config, workdir)
     assert again.pending() == 1  # the window length is found; only the cell is computed
     (record,) = reproduce(config, workdir).cell_records()
-    (plain,) = [
-        r
-        for r in reproduction.cell_records()
-        if (r["protocol"], r["model"], r["features"]) == ("paper", "cnn", "set_1")
-    ]
+    plain = paper_cnn_set_1(reproduction)
     assert record["tuning"]["study"] == plain["tuning"]["study"] and record["params"] == plain["params"]
     for run in record["runs"]:
         metrics = json.loads((workdir / run["run"] / "bundle.json").read_text())["metrics"]
@@ -142,11 +148,7 @@ def test_a_budget_that_changes_only_the_final_trainings_shares_the_tuning_of_the
     )
     assert Reproduction(config, workdir).pending() == 1  # window length and study are the tiny budget's
     (record,) = reproduce(config, workdir).cell_records()
-    (plain,) = [
-        r
-        for r in reproduction.cell_records()
-        if (r["protocol"], r["model"], r["features"]) == ("paper", "cnn", "set_1")
-    ]
+    plain = paper_cnn_set_1(reproduction)
     assert record["tuning"]["study"] == plain["tuning"]["study"] and record["params"] == plain["params"]
     for run in record["runs"]:
         assert json.loads((workdir / run["run"] / "bundle.json").read_text())["train_config"]["resample_train"]
@@ -666,11 +668,7 @@ def test_an_ensemble_budget_shares_tuning_and_baselines_and_trains_cross_fitted_
     )
     assert Reproduction(config, workdir).pending() == 1  # tuning and the baseline cell are shared; the cnn cell is new
     record, baseline = reproduce(config, workdir).cell_records()
-    (plain,) = [
-        r
-        for r in reproduction.cell_records()
-        if (r["protocol"], r["model"], r["features"]) == ("paper", "cnn", "set_1")
-    ]
+    plain = paper_cnn_set_1(reproduction)
     assert record["params"] == plain["params"] and baseline["model"] == "gbm"
     for run in record["runs"]:
         meta = json.loads((workdir / run["run"] / "bundle.json").read_text())
