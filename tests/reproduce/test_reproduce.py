@@ -666,6 +666,7 @@ def test_an_ensemble_budget_shares_tuning_and_baselines_and_trains_cross_fitted_
     config = replace(
         finished_config(), budget=ensembling, protocols=("paper",), models=("cnn", "gbm"), feature_sets=("set_1",)
     )
+    reproduce(replace(config, budget=TINY, models=("gbm",)), workdir)  # the baseline cell it should share
     assert Reproduction(config, workdir).pending() == 1  # tuning and the baseline cell are shared; the cnn cell is new
     record, baseline = reproduce(config, workdir).cell_records()
     plain = paper_cnn_set_1(reproduction)
