@@ -278,14 +278,24 @@ def test_every_step_runs_once_in_order(finished):
     # per protocol: stage 1 for 2 models x 2 views, then 2 sets x 2 models
     assert len(steps) == 2 * (4 + 4)
     assert steps[:4] == [
-        "paper cnn window length on set_1",
-        "paper rnn window length on set_1",
-        "paper cnn window length on set_4",
-        "paper rnn window length on set_4",
+        "paper cnn window length on set_2",
+        "paper rnn window length on set_2",
+        "paper cnn window length on set_6",
+        "paper rnn window length on set_6",
     ]
     assert steps[4:8] == ["paper set_1 cnn", "paper set_1 rnn", "paper set_4 cnn", "paper set_4 rnn"]
     assert steps[8].startswith("runs ")
     assert reproduction.pending() == 0
+
+
+def test_stage_1_runs_on_the_same_set_of_each_view_whatever_sets_are_asked_for(workdir):
+    whole = Reproduction(replace(finished_config(), feature_sets=None), workdir).plan
+    for sets in (("set_4",), ("set_1", "set_5"), ("set_3", "set_6")):
+        plan = Reproduction(replace(finished_config(), feature_sets=sets), workdir).plan
+        assert plan.representative == {
+            view: whole.representative[view] for view in dict.fromkeys(plan.views[s] for s in sets)
+        }
+    assert whole.representative == {"pro": "set_2", "imu": "set_6"}  # the paper's, from its reference table
 
 
 def test_cells_use_the_tuned_window_and_parameters(finished, workdir):

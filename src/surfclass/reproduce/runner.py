@@ -117,8 +117,8 @@ class Plan:
 
     sets: list[str]
     models: list[str]
-    representative: dict[str, str]  # view -> feature set tuned in stage 1
-    views: dict[str, str] = field(default_factory=dict)  # feature set -> view
+    representative: dict[str, str]  # view -> feature set tuned in stage 1 (any of the dataset's sets)
+    views: dict[str, str] = field(default_factory=dict)  # feature set -> view, every set of the dataset
 
 
 def reproduce_dir(workdir: str | Path | None, dataset: str, budget: Budget) -> Path:
@@ -190,12 +190,14 @@ def make_plan(config: ReproduceConfig, prepared: PreparedDataset, reference: Ref
         raise ConfigError(f"unknown model(s) {unknown}; expected some of {', '.join(known_models())}")
     for model in filter(is_baseline, config.models):
         baseline_module(model)  # a missing extra is named before any work starts
-    views = {name: definition.feature_set(name).view for name in sets}
+    views = {name: feature_set.view for name, feature_set in definition.feature_sets.items()}
+    # stage 1 of a view runs on the paper's set for it, else the view's widest set, chosen among all the
+    # dataset's sets rather than the requested ones: a table of a few sets shares its stage 1 with the whole table
     representative = {}
-    for view in dict.fromkeys(views.values()):
+    for view in dict.fromkeys(views[name] for name in sets):
         chosen = reference.representative.get(view) if reference else None
-        if chosen not in sets:  # the widest feature set of the view
-            chosen = max((s for s in sets if views[s] == view), key=lambda s: len(definition.feature_set(s).columns))
+        if chosen not in views:
+            chosen = max((s for s in views if views[s] == view), key=lambda s: len(definition.feature_set(s).columns))
         representative[view] = chosen
     return Plan(sets, list(config.models), representative, views)
 
