@@ -17,7 +17,7 @@ from surfclass.reproduce import BUDGETS, Budget, ReproduceConfig, Reproduction, 
 from surfclass.reproduce.provenance import computed_at, git_commit, machine
 from surfclass.reproduce.reference import reference_for
 from surfclass.reproduce.report import accuracy_text, computed_at_text, goals, step_seconds, summarise_cell
-from surfclass.reproduce.runner import read_record
+from surfclass.reproduce.runner import cell_train_config, read_record
 from surfclass.training.config import TrainConfig
 from surfclass.training.trainer import run_directory
 from tests.datasets.borealtc_fixtures import prepared_borealtc_fixture
@@ -131,8 +131,6 @@ def test_a_monitoring_budget_shares_the_tuning_and_trains_anew(finished, workdir
 def test_a_budget_that_changes_only_the_final_trainings_shares_the_tuning_of_the_budget_it_names(
     finished, workdir, tmp_path
 ):
-    from surfclass.reproduce.runner import cell_train_config
-
     reproduction, _ = finished
     fields = {**TINY.to_dict(), "name": "tiny_resampled", "tuning_from": "tiny", "resample_final": True}
     path = budget_file(tmp_path, json.dumps(fields), "tiny_resampled.json")
@@ -745,7 +743,6 @@ def test_a_kfold_reproduction_tunes_every_fold_on_its_own_part_and_pools_their_t
 
 def test_a_weight_averaging_budget_reaches_the_deep_cells_final_trainings_only():
     from surfclass.reproduce.report import averaging_text
-    from surfclass.reproduce.runner import cell_train_config
 
     averaging = replace(TINY, ema_decay=0.99)
     assert averaging.key != TINY.key and replace(averaging, ema_decay=0.0).key == TINY.key

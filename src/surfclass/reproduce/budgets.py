@@ -80,27 +80,13 @@ class Budget:
     def key(self) -> str:
         """Name plus a hash of the numbers: records of an edited budget are never mixed with the old ones.
 
-        The options after `stride_seconds` enter the hash only when not at their defaults, so budgets from
-        before those options keep their keys."""
+        The fields after `batch_size` enter the hash only when not at their defaults, so budgets from before
+        those fields keep their keys."""
         numbers = self.to_dict()
-        if not self.resample_train:
-            del numbers["resample_train"]
-        if self.monitor == DEFAULT_MONITOR:
-            del numbers["monitor"]
-        if self.grad_clip is None:
-            del numbers["grad_clip"]
-        if self.ensemble == 1:
-            del numbers["ensemble"]
-        if not self.ema_decay:
-            del numbers["ema_decay"]
-        if self.tuning_design == "random":
-            del numbers["tuning_design"]
-        if not self.warm_start:
-            del numbers["warm_start"]
-        if not self.resample_final:
-            del numbers["resample_final"]
-        if self.tuning_from is None:
-            del numbers["tuning_from"]
+        names = [f.name for f in fields(self)]
+        for later in fields(self)[names.index("batch_size") + 1 :]:
+            if numbers[later.name] == later.default:
+                del numbers[later.name]
         return f"{self.name}-{sha256_json(numbers)[:8]}"
 
     def for_tuning(self) -> Budget:
@@ -108,17 +94,11 @@ class Budget:
         `ema_decay` and `resample_final`, which only the final trainings use, `warm_start` (a warm stage-2 study
         has a name and identity of its own; stage 1 and the first set of each view are the cold ones), and named
         `tuning_from` where given."""
-        return replace(
-            self.shared(),
-            monitor=DEFAULT_MONITOR,
-            ensemble=1,
-            ema_decay=0.0,
-            warm_start=False,
-        )
+        return replace(self.shared(), monitor=DEFAULT_MONITOR, ensemble=1, ema_decay=0.0, warm_start=False)
 
     def shared(self) -> Budget:
-        """This budget under the name of `tuning_from`, without the options that only its final trainings use
-        and `tuning_from` names apart."""
+        """This budget under the name of the budget it shares its tuning with (`tuning_from`, else its own),
+        without `tuning_from` and `resample_final`."""
         return replace(self, name=self.tuning_from or self.name, tuning_from=None, resample_final=False)
 
     def for_baselines(self) -> Budget:

@@ -288,10 +288,9 @@ def markdown(
     title = reproduction.prepared.definition.title
     table = f" — {meta['table']} of the paper" if meta["table"] else ""
     strides = ", ".join(f"{rows_} rows on `{view}`" for view, rows_ in meta["train_stride_rows"].items())
-    if budget.get("resample_train"):
-        strides += "; the deep models draw them from a fresh random phase per segment at each epoch"
-    elif budget.get("resample_final"):
-        strides += "; the deep models' final trainings draw them from a fresh random phase per segment at each epoch"
+    if budget.get("resample_train") or budget.get("resample_final"):
+        whose = "the deep models" if budget.get("resample_train") else "the deep models' final trainings"
+        strides += f"; {whose} draw them from a fresh random phase per segment at each epoch"
     lines = [
         f"# {reproduction.config.dataset}{table}",
         "",
