@@ -59,3 +59,19 @@ def exclusive(path: Path, busy: str, advice: str) -> Iterator[None]:
         yield
     finally:
         os.close(fd)  # closing the only descriptor of the file releases the lock
+
+
+@contextmanager
+def waiting(path: Path) -> Iterator[None]:
+    """Hold an exclusive lock on the file `path` while the block runs, waiting for another holder to let go
+    (for short steps that must not run twice at once, such as creating a database's tables)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if fcntl is None:  # pragma: no cover - not POSIX
+        yield
+        return
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)

@@ -611,6 +611,17 @@ def test_a_resampling_reproduction_takes_only_the_baseline_cells_of_a_plain_tabl
     assert path.parent.parent.parent.name == TINY.key and read_record(path, "runs") == record
 
 
+def test_a_table_of_other_seeds_gives_its_window_lengths_only(finished, workdir, tmp_path):
+    reproduction, _ = finished
+    first = write_report(reproduction, tmp_path / "first")
+    again = Reproduction(replace(finished_config(), seeds=3), fresh_workdir(workdir, tmp_path))
+    assert again.import_table(first["json"]) == (8, 0)  # the 8 stage-1 studies; the 8 cells hold 2 seeds
+    assert again.pending() == 8
+    for record in json.loads(first["json"].read_text())["stage1"]:
+        path = again.stage1_path(record["protocol"], record["model"], record["view"])
+        assert read_record(path, "seq_len") == record
+
+
 @pytest.mark.parametrize(
     "change, error, message",
     [
@@ -623,14 +634,12 @@ def test_a_resampling_reproduction_takes_only_the_baseline_cells_of_a_plain_tabl
         (
             {"split_seed": 7},
             ConfigError,
-            r"has seeds, split seed, chunk and gap seconds, folds \(2, 7, 4\.0, 0\.0, 5\);"
-            r" this .* \(2, 69, 4\.0, 0\.0, 5\)",
+            r"has split seed, chunk and gap seconds, folds \(7, 4\.0, 0\.0, 5\); this .* \(69, 4\.0, 0\.0, 5\)",
         ),
         (
             {"gap_seconds": 1.0},
             ConfigError,
-            r"has seeds, split seed, chunk and gap seconds, folds \(2, 69, 4\.0, 1\.0, 5\);"
-            r" this .* \(2, 69, 4\.0, 0\.0, 5\)",
+            r"has split seed, chunk and gap seconds, folds \(69, 4\.0, 1\.0, 5\); this .* \(69, 4\.0, 0\.0, 5\)",
         ),
         ({"dataset": "kedzierski-4w"}, ConfigError, r"old\.json is a table of 'kedzierski-4w', not of 'borealtc'"),
         ({"budget": {"name": "tiny", "width": 3}}, DataError, r"the table's budget is not a budget"),

@@ -3,6 +3,7 @@ trials of dead workers."""
 
 import json
 import re
+import threading
 import time
 from datetime import datetime, timedelta
 from pathlib import Path
@@ -14,6 +15,7 @@ from typer.testing import CliRunner
 from surfclass.cli import app
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
+from surfclass.locks import waiting
 from surfclass.progress import STDERR
 from surfclass.splits import SplitConfig
 from surfclass.tuning import TuneConfig, finished_trial_seconds, tune
@@ -315,3 +317,17 @@ def test_tune_cli_reads_warm_start_points_from_a_tuning_result(workdir):
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     assert summary["study"].endswith("-chunk5s-warm1") and summary["best_params"] == first.best_params
+
+
+def test_processes_opening_one_new_sqlite_file_take_turns(tmp_path):
+    """Two reproductions starting at once on one work directory must not both create the storage's tables."""
+    database = tmp_path / "studies.db"
+    opened = []
+    with waiting(Path(f"{database}.lock")):  # another process is creating the tables
+        opener = threading.Thread(target=lambda: opened.append(open_storage(f"sqlite:///{database}", 60, 120)))
+        opener.start()
+        opener.join(timeout=1.0)
+        assert opener.is_alive() and not database.exists()  # it waits, writing nothing
+    opener.join(timeout=60)
+    assert not opener.is_alive() and database.is_file()
+    assert opened[0].get_all_studies() == []

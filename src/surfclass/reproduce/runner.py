@@ -362,7 +362,8 @@ class Reproduction:
 
         The table must come from the same prepared data (fingerprint), split and budget. A table of a budget
         that differs in `monitor` alone gives its window lengths and baseline cells; one that differs in
-        `resample_train` gives its baseline cells only: those are what the two budgets share.
+        `resample_train` gives its baseline cells only: those are what the two budgets share. A table of another
+        number of seeds gives its window lengths only (stage 1 trains no seeds).
         A record already here is kept. Returns how many records were written and how many were here.
         """
         path = Path(path)
@@ -384,9 +385,8 @@ class Reproduction:
                 "prepared by an older surfclass keeps its older fingerprint until `prepare --force`)",
                 file=path,
             )
-        ours = (config.seeds, config.split_seed, config.chunk_seconds, config.gap_seconds, config.folds)
+        ours = (config.split_seed, config.chunk_seconds, config.gap_seconds, config.folds)
         theirs = (
-            table["seeds"],
             table["split_seed"],
             table["chunk_seconds"],
             table.get("gap_seconds", 0.0),
@@ -394,7 +394,7 @@ class Reproduction:
         )
         if theirs != ours:
             raise ConfigError(
-                f"{path} has seeds, split seed, chunk and gap seconds, folds {theirs}; this reproduction uses {ours}"
+                f"{path} has split seed, chunk and gap seconds, folds {theirs}; this reproduction uses {ours}"
             )
         try:
             budget = Budget(**table["budget"])
@@ -409,7 +409,7 @@ class Reproduction:
             steps = [
                 (self.cell_path(r["protocol"], r["model"], r["features"]), r)
                 for r in table["records"]
-                if same_budget or not is_deep(r["model"])
+                if table["seeds"] == config.seeds and (same_budget or not is_deep(r["model"]))
             ]
             if budget.for_tuning() == config.budget.for_tuning():
                 steps += [(self.stage1_path(r["protocol"], r["model"], r["view"]), r) for r in table["stage1"]]

@@ -24,7 +24,7 @@ import os
 import socket
 import warnings
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -36,7 +36,7 @@ import torch
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.io import write_json_atomic
-from surfclass.locks import exclusive
+from surfclass.locks import exclusive, waiting
 from surfclass.models import canonical_name, create_model, default_params, sample_params, search_space
 from surfclass.models.space import FloatParam, IntParam
 from surfclass.paths import resolve_workdir
@@ -214,11 +214,14 @@ def watches_workers(url: str) -> bool:
 def open_storage(url: str, heartbeat_interval: int, grace_period: int) -> optuna.storages.BaseStorage:
     """An Optuna storage: `journal:FILE` gives a journal file (safe for several local processes); any other
     URL a database whose running trials send heartbeats, so that a trial of a dead worker fails after
-    `grace_period` seconds and is queued again."""
+    `grace_period` seconds and is queued again. Processes opening one SQLite file take turns, so that two
+    of them never create its tables at once."""
     if not watches_workers(url):
         path = url.removeprefix("journal:")
         return optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(path))
-    with _heartbeat_api():
+    sqlite_file = url.removeprefix("sqlite:///") if url.startswith("sqlite:///") else ""
+    sqlite_file = "" if sqlite_file == ":memory:" else sqlite_file
+    with waiting(Path(f"{sqlite_file}.lock")) if sqlite_file else nullcontext(), _heartbeat_api():
         return optuna.storages.RDBStorage(
             url,
             heartbeat_interval=heartbeat_interval,
