@@ -35,12 +35,14 @@ def holder(path: Path) -> int | None:
 
 
 @contextmanager
-def exclusive(path: Path, busy: str, advice: str) -> Iterator[None]:
+def exclusive(path: Path, busy: str | None = None, advice: str = "") -> Iterator[None]:
     """Hold an exclusive lock on the file `path` while the block runs, refusing at once when another holds it.
 
     The refusal is a ConfigError `<busy> by another process (pid N); <advice>`, e.g. busy "run X is being
-    trained" and advice "wait for it or use another work directory". The lock file is left in place: removing
-    it would let a third process lock a new file while the second still holds the old one.
+    trained" and advice "wait for it or use another work directory". Without `busy` it waits for the holder
+    to let go instead (for short steps that must not run twice at once, such as creating a database's
+    tables). The lock file is left in place: removing it would let a third process lock a new file while the
+    second still holds the old one.
     """
     path.parent.mkdir(parents=True, exist_ok=True)
     if fcntl is None:  # pragma: no cover - not POSIX
@@ -49,7 +51,7 @@ def exclusive(path: Path, busy: str, advice: str) -> Iterator[None]:
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX if busy is None else fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             pid = holder(path)
             shown = "unknown" if pid is None else pid
@@ -59,19 +61,3 @@ def exclusive(path: Path, busy: str, advice: str) -> Iterator[None]:
         yield
     finally:
         os.close(fd)  # closing the only descriptor of the file releases the lock
-
-
-@contextmanager
-def waiting(path: Path) -> Iterator[None]:
-    """Hold an exclusive lock on the file `path` while the block runs, waiting for another holder to let go
-    (for short steps that must not run twice at once, such as creating a database's tables)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if fcntl is None:  # pragma: no cover - not POSIX
-        yield
-        return
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(fd)

@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from surfclass.cli import app
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
-from surfclass.locks import waiting
+from surfclass.locks import exclusive
 from surfclass.progress import STDERR
 from surfclass.splits import SplitConfig
 from surfclass.tuning import TuneConfig, finished_trial_seconds, tune
@@ -323,7 +323,7 @@ def test_processes_opening_one_new_sqlite_file_take_turns(tmp_path):
     """Two reproductions starting at once on one work directory must not both create the storage's tables."""
     database = tmp_path / "studies.db"
     opened = []
-    with waiting(Path(f"{database}.lock")):  # another process is creating the tables
+    with exclusive(Path(f"{database}.lock")):  # another process is creating the tables
         opener = threading.Thread(target=lambda: opened.append(open_storage(f"sqlite:///{database}", 60, 120)))
         opener.start()
         opener.join(timeout=1.0)

@@ -36,7 +36,7 @@ import torch
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError
 from surfclass.io import write_json_atomic
-from surfclass.locks import exclusive, waiting
+from surfclass.locks import exclusive
 from surfclass.models import canonical_name, create_model, default_params, sample_params, search_space
 from surfclass.models.space import FloatParam, IntParam
 from surfclass.paths import resolve_workdir
@@ -221,7 +221,7 @@ def open_storage(url: str, heartbeat_interval: int, grace_period: int) -> optuna
         return optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(path))
     sqlite_file = url.removeprefix("sqlite:///") if url.startswith("sqlite:///") else ""
     sqlite_file = "" if sqlite_file == ":memory:" else sqlite_file
-    with waiting(Path(f"{sqlite_file}.lock")) if sqlite_file else nullcontext(), _heartbeat_api():
+    with exclusive(Path(f"{sqlite_file}.lock")) if sqlite_file else nullcontext(), _heartbeat_api():
         return optuna.storages.RDBStorage(
             url,
             heartbeat_interval=heartbeat_interval,
