@@ -4,18 +4,18 @@
         --sets set_1,set_6 --seeds 0,1,2 --variants single,ensemble5,accuracy,ensemble5+accuracy \
         --out results/ablations/borealtc-paper-cnn.json
 
-Each cell (model × feature set of `--protocol`) is trained again with the window length, hyper-parameters
-and learning rate its record in the table holds (tuned on the proxy split only) and on the table's budget
-schedule and stride (`surfclass.reproduce.runner.table_cell_config`), once per seed and variant. A variant
-is knobs joined by `+`: `single` (the cell as the table trained it), `ensembleK` (a cross-fitted ensemble of K
-members), `accuracy` (`--monitor val_accuracy`), `resampled` (`--resample-train`), `smoothX`
-(`--label-smoothing X`), `noiseX` and `scaleX` (`--augment-noise X`, `--augment-scale X`), `emaD`
-(`--ema-decay D`), `gapS` (a guard gap of S seconds, `--gap-seconds`), `splitN` (split seed N instead of the
-table's), `calibF` (a share F of the non-test chunks set aside to calibrate, `--calibration-fraction`), and
-cross-validation: `kfold` or `runs-kfold` (pooled over the folds), `foldsK`, `chunkS` (chunk seconds). The
-table's tuned cell of `--protocol` is used for every variant. Selection and early stopping use validation data
-only; the test uses every window once per run. Rows already in `--out` are kept, so the script resumes after
-an interruption; CPU seconds are the process's (one thread).
+Each cell (model × feature set of `--protocol`) is trained again with the window length, hyper-parameters and
+learning rate its record in the table holds (tuned on the proxy split only) and on the table's budget schedule and
+stride (`surfclass.reproduce.runner.table_cell_config`), once per seed and variant. A variant is knobs joined by
+`+`: `single` (the cell as the table trained it), `ensembleK` (a cross-fitted ensemble of K members), `accuracy`
+(`--monitor val_accuracy`), `resampled` (`--resample-train`), `smoothX` (`--label-smoothing X`), `noiseX` and
+`scaleX` (`--augment-noise X`, `--augment-scale X`), `emaD` (`--ema-decay D`), `epochsN` (a first round of N
+epochs, `--epochs N`; the extension stays the budget's), `gapS` (a guard gap of S seconds, `--gap-seconds`),
+`splitN` (split seed N instead of the table's), `calibF` (a share F of the non-test chunks set aside to calibrate,
+`--calibration-fraction`), and cross-validation: `kfold` or `runs-kfold` (pooled over the folds), `foldsK`,
+`chunkS` (chunk seconds). The table's tuned cell of `--protocol` is used for every variant. Selection and early
+stopping use validation data only; the test uses every window once per run. Rows already in `--out` are kept, so
+the script resumes after an interruption; CPU seconds are the process's (one thread).
 `--summarize FILE ...` prints the mean ± std table of result files together.
 """
 
@@ -44,6 +44,7 @@ NUMBERED_KNOBS: dict[str, tuple[str, str, type]] = {
     "noise": ("train", "augment_noise", float),
     "scale": ("train", "augment_scale", float),
     "ema": ("train", "ema_decay", float),
+    "epochs": ("train", "epochs", int),
     "gap": ("split", "gap_seconds", float),
     "folds": ("split", "folds", int),
     "chunk": ("split", "chunk_seconds", float),
