@@ -155,6 +155,21 @@ def test_a_budget_that_changes_only_the_final_trainings_shares_the_tuning_of_the
     assert "the deep models' final trainings draw them from a fresh random phase per segment at each epoch" in header
 
 
+def test_a_budget_sharing_a_built_in_budgets_tuning_may_train_on_a_schedule_of_its_own():
+    longer = replace(
+        BUDGETS["recipe"], name="recipe_long", tuning_from="fast", resample_final=True, epochs=48, early_stopping=10
+    )
+    assert longer.for_tuning() == BUDGETS["fast"] and longer.for_baselines() == BUDGETS["fast"]
+    cnn = TrainConfig(dataset="kedzierski-4w", model="cnn", features="set_1")
+    trained = cell_train_config(longer, cnn, 100.0)
+    assert (trained.epochs, trained.extend_epochs, trained.early_stopping, trained.ensemble) == (48, 24, 10, 4)
+    assert trained.resample_train and trained.train_stride == 40
+    # a budget file's name says nothing of its numbers: there the schedules must be equal to share
+    assert replace(longer, tuning_from="tiny").for_tuning() == replace(
+        BUDGETS["fast"], name="tiny", epochs=48, early_stopping=10
+    )
+
+
 def test_a_clipping_budget_tunes_and_trains_with_clipped_gradients_and_shares_the_baselines(workdir, tmp_path):
     clipping = replace(TINY, grad_clip=0.5)
     assert clipping.key != TINY.key and replace(clipping, grad_clip=None).key == TINY.key

@@ -98,8 +98,11 @@ class Budget:
 
     def shared(self) -> Budget:
         """This budget under the name of the budget it shares its tuning with (`tuning_from`, else its own),
-        without `tuning_from` and `resample_final`."""
-        return replace(self, name=self.tuning_from or self.name, tuning_from=None, resample_final=False)
+        without `tuning_from` and `resample_final`; where `tuning_from` names a built-in budget, with that
+        budget's final-training schedule (`FINAL_SCHEDULE`), which its studies and baselines never use."""
+        built_in = BUDGETS.get(self.tuning_from or "")
+        schedule = {name: getattr(built_in, name) for name in FINAL_SCHEDULE} if built_in else {}
+        return replace(self, name=self.tuning_from or self.name, tuning_from=None, resample_final=False, **schedule)
 
     def for_baselines(self) -> Budget:
         """The budget whose baseline cells this one shares: baselines neither resample, monitor, clip, form
@@ -115,6 +118,9 @@ class Budget:
             warm_start=False,
         )
 
+
+#: the fields only the final trainings use besides `monitor`, `ensemble`, `ema_decay` and `resample_final`
+FINAL_SCHEDULE = ("epochs", "extend_epochs", "early_stopping", "improving_window")
 
 BUDGETS: dict[str, Budget] = {
     # the paper's budget (§III-B): 80 trials x 20 epochs per study, 150 (+150) training epochs, every window
