@@ -401,6 +401,7 @@ class Reproduction:
         except TypeError as error:
             raise DataError(f"the table's budget is not a budget ({error})", file=path) from None
         same_budget = budget == config.budget
+        same_seeds = table["seeds"] == config.seeds
         if budget.for_baselines() != config.budget.for_baselines():
             raise ConfigError(
                 f"{path} was computed under the {budget.key} budget; this reproduction uses {config.budget.key}"
@@ -409,7 +410,7 @@ class Reproduction:
             steps = [
                 (self.cell_path(r["protocol"], r["model"], r["features"]), r)
                 for r in table["records"]
-                if table["seeds"] == config.seeds and (same_budget or not is_deep(r["model"]))
+                if same_seeds and (same_budget or not is_deep(r["model"]))
             ]
             if budget.for_tuning() == config.budget.for_tuning():
                 steps += [(self.stage1_path(r["protocol"], r["model"], r["view"]), r) for r in table["stage1"]]

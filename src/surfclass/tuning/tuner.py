@@ -219,9 +219,9 @@ def open_storage(url: str, heartbeat_interval: int, grace_period: int) -> optuna
     if not watches_workers(url):
         path = url.removeprefix("journal:")
         return optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(path))
-    sqlite_file = url.removeprefix("sqlite:///") if url.startswith("sqlite:///") else ""
-    sqlite_file = "" if sqlite_file == ":memory:" else sqlite_file
-    with exclusive(Path(f"{sqlite_file}.lock")) if sqlite_file else nullcontext(), _heartbeat_api():
+    sqlite_file = url.startswith("sqlite:///") and not url.endswith(":memory:")
+    creation = exclusive(Path(f"{url.removeprefix('sqlite:///')}.lock")) if sqlite_file else nullcontext()
+    with creation, _heartbeat_api():
         return optuna.storages.RDBStorage(
             url,
             heartbeat_interval=heartbeat_interval,
