@@ -352,6 +352,26 @@ def test_a_second_run_computes_nothing_and_a_lost_record_only_its_step(finished,
     assert after["params"] == before["params"] and after["lr"] == before["lr"]
 
 
+def test_a_cell_of_fewer_seeds_trains_the_missing_seeds_and_one_of_more_reports_those_asked_for(
+    finished, workdir, tmp_path
+):
+    copy = tmp_path / "copy"
+    shutil.copytree(workdir, copy)
+    one_cell = replace(finished_config(), protocols=("paper",), models=("cnn",), feature_sets=("set_1",))
+    before = paper_cnn_set_1(Reproduction(one_cell, copy))
+    more = Reproduction(replace(one_cell, seeds=3), copy)
+    assert more.pending() == 1 and more.cell_records() == []  # 2 seeds of 3: not done, not reported
+    steps = []
+    reproduce(more.config, copy, on_step=lambda label, record: steps.append(label))
+    assert steps == ["paper set_1 cnn"]
+    after = paper_cnn_set_1(more)
+    # the two finished trainings are found (the same numbers), the third seed is trained
+    assert [r["seed"] for r in after["runs"]] == [0, 1, 2]
+    assert after["runs"][:2] == [{**r, "seconds": after["runs"][i]["seconds"]} for i, r in enumerate(before["runs"])]
+    fewer = Reproduction(replace(one_cell, seeds=1), copy)
+    assert fewer.pending() == 0 and paper_cnn_set_1(fewer)["runs"] == after["runs"][:1]
+
+
 def test_report_tables_agree_with_the_records(finished, tmp_path):
     reproduction, _ = finished
     paths = write_report(reproduction, tmp_path)

@@ -7,7 +7,8 @@ on the test windows. Classical baselines skip both stages. Every finished step l
 record under `<workdir>/reproduce/<dataset>/<budget key>/<protocol>/` (`<protocol>-<split tag>/` for a
 split other than the default, e.g. `paper-chunk2s`), the tuning steps under the key of the budget
 without its training monitor and ensemble (`Budget.for_tuning`); a record that exists is not
-computed again, so a killed reproduction continues where it stopped. The steps form independent
+computed again (a cell's record also needs a run of every seed asked for: one of fewer seeds trains the
+missing seeds), so a killed reproduction continues where it stopped. The steps form independent
 chains, one per protocol, model and view: `workers` processes compute different chains at once.
 """
 
@@ -268,12 +269,12 @@ class Reproduction:
 
     def run(self) -> list[dict[str, Any]]:
         """Compute every missing step (complete ones are read back) and return the cell records."""
-        chains = list(dict.fromkeys(chain for _, chain, path, _ in self.steps() if not path.is_file()))
+        chains = list(dict.fromkeys(chain for _, chain, path, _ in self.steps() if not self.is_done(path)))
         if self.config.workers > 1 and len(chains) > 1:
             self.run_in_workers(sorted(chains, key=self.chain_priority))
             return self.cell_records()
         for label, _, path, compute in self.steps():
-            if path.is_file():
+            if self.is_done(path):
                 continue
             started = time.perf_counter()
             record = compute()
@@ -291,11 +292,11 @@ class Reproduction:
         A chain that fails does not stop the others: the first error is raised once every chain is done.
         """
         threads = self.config.threads or max(1, (os.cpu_count() or 1) // self.config.workers)
-        unreported = [(label, path) for label, _, path, _ in self.steps() if not path.is_file()]
+        unreported = [(label, path) for label, _, path, _ in self.steps() if not self.is_done(path)]
 
         def report_landed() -> None:
             for label, path in list(unreported):
-                if path.is_file():
+                if self.is_done(path):
                     unreported.remove((label, path))
                     self.on_step(label, read_record(path))
 
@@ -331,18 +332,27 @@ class Reproduction:
             workers=1,
         )
 
+    def is_done(self, path: Path) -> bool:
+        """A step is done when its record exists; a cell's record must also hold a run of every seed asked for
+        (one computed with fewer seeds is continued: its finished trainings are found, the missing seeds train)."""
+        if not path.is_file():
+            return False
+        return path.parent.name != "cells" or len(read_record(path, "runs")["runs"]) >= self.config.seeds
+
     def pending(self) -> int:
-        return sum(not path.is_file() for _, _, path, _ in self.steps())
+        return sum(not self.is_done(path) for _, _, path, _ in self.steps())
 
     def cell_records(self) -> list[dict[str, Any]]:
-        """The records of the finished cells of every protocol (in table order)."""
+        """The records of the finished cells of every protocol (in table order), each with the runs of the seeds
+        asked for (a record of more seeds gives its first ones)."""
         records = []
         for protocol in PROTOCOLS:
             for features in self.plan.sets:
                 for model in self.plan.models:
                     path = self.cell_path(protocol, model, features)
-                    if path.is_file():
-                        records.append(read_record(path, "runs"))
+                    if self.is_done(path):
+                        record = read_record(path, "runs")
+                        records.append({**record, "runs": record["runs"][: self.config.seeds]})
         return records
 
     def stage1_records(self) -> list[dict[str, Any]]:
