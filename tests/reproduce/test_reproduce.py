@@ -17,9 +17,9 @@ from surfclass.reproduce import BUDGETS, Budget, ReproduceConfig, Reproduction, 
 from surfclass.reproduce.provenance import computed_at, git_commit, machine
 from surfclass.reproduce.reference import reference_for
 from surfclass.reproduce.report import accuracy_text, computed_at_text, goals, step_seconds, summarise_cell
-from surfclass.reproduce.runner import cell_train_config, read_record
+from surfclass.reproduce.runner import CellTuning, cell_train_config, read_record
 from surfclass.training.config import TrainConfig
-from surfclass.training.trainer import run_directory
+from surfclass.training.trainer import run_directory, train
 from tests.datasets.borealtc_fixtures import prepared_borealtc_fixture
 
 TINY = Budget("tiny", 2, 3, 2, 3, 3, 0, 3, 3, 1.0)
@@ -728,6 +728,40 @@ def test_an_ensemble_budget_shares_tuning_and_baselines_and_trains_cross_fitted_
         assert meta["model"]["ensemble"]["members"] == 2 and len(meta["metrics"]["training"]["members"]) == 2
     header = write_report(Reproduction(config, workdir), tmp_path)["md"].read_text()
     assert "each deep model a cross-fitted ensemble of 2 members" in header
+
+
+def test_a_transfer_budget_screens_the_other_sets_points_and_completes_the_best(workdir, tmp_path):
+    sobol = replace(TINY, tuning_design="sobol")  # studies of one model that start from different points
+    transferring = replace(sobol, ensemble=2, transfer=True)
+    assert transferring.for_tuning() == sobol and transferring.for_baselines() == TINY
+    config = replace(
+        finished_config(), budget=transferring, protocols=("paper",), models=("cnn",), feature_sets=("set_1",), seeds=1
+    )
+    reproduction = reproduce(config, workdir)
+    (record,) = reproduction.cell_records()
+    screening = record["screening"]
+    # its own point first, then the distinct best points of the other sets of its view (pro: set_2, set_3)
+    assert screening[0]["from"] == "set_1" and {c["from"] for c in screening} <= {"set_1", "set_2", "set_3"}
+    assert len({json.dumps([c["params"], c["lr"]], sort_keys=True) for c in screening}) == len(screening) >= 2
+    (chosen,) = [c for c in screening if c["chosen"]]
+    assert chosen["val_accuracy"] == max(c["val_accuracy"] for c in screening)
+    assert (record["params"], record["lr"]) == (chosen["params"], chosen["lr"])
+    for candidate in screening:  # each screened by member 0 of its ensemble on the final schedule
+        tuned = CellTuning(record["seq_len"], candidate["params"], candidate["lr"], None)
+        run_dir = run_directory(reproduction.fold_config("paper", "cnn", "set_1", None, tuned, 0), workdir)
+        assert (run_dir / "bundle.json").is_file() == candidate["chosen"]
+        assert (run_dir / "member-1").is_dir() == candidate["chosen"]
+    # the chosen ensemble, continued from its screened member, equals the one trained at once
+    tuned = CellTuning(record["seq_len"], record["params"], record["lr"], None)
+    chosen_config = reproduction.fold_config("paper", "cnn", "set_1", None, tuned, 0)
+    at_once = train(chosen_config, fresh_workdir(workdir, tmp_path), progress=False)
+    continued = json.loads((workdir / record["runs"][0]["run"] / "bundle.json").read_text())["metrics"]
+    for role in ("val", "test"):
+        assert continued[role]["loss"] == pytest.approx(at_once.metrics[role]["loss"], rel=1e-6)
+        assert continued[role]["accuracy"] == at_once.metrics[role]["accuracy"]
+    text = write_report(reproduction, tmp_path / "report")["md"].read_text()
+    assert "screens its own tuned point and the best points of its view's other sets" in text
+    assert f"**{chosen['from']} {chosen['val_accuracy']:.4f}**" in text
 
 
 def test_ci_tables_show_each_cells_interval_over_test_chunks(finished, tmp_path):

@@ -57,6 +57,9 @@ class Budget:
     #: the name of a budget whose studies, window lengths and baseline cells this one shares, where their
     #: numbers but for the final trainings' options are equal (None: its own name)
     tuning_from: str | None = None
+    #: deep cells (protocols without test folds): also screen the best stage-2 points of the view's other sets
+    #: on the final schedule (one ensemble member each, or one model); the highest validation accuracy wins
+    transfer: bool = False
 
     def __post_init__(self) -> None:
         check_monitor(self.monitor)
@@ -91,10 +94,12 @@ class Budget:
 
     def for_tuning(self) -> Budget:
         """The budget whose studies and window lengths this one shares: the same but for `monitor`, `ensemble`,
-        `ema_decay` and `resample_final`, which only the final trainings use, `warm_start` (a warm stage-2 study
-        has a name and identity of its own; stage 1 and the first set of each view are the cold ones), and named
-        `tuning_from` where given."""
-        return replace(self.shared(), monitor=DEFAULT_MONITOR, ensemble=1, ema_decay=0.0, warm_start=False)
+        `ema_decay`, `resample_final` and `transfer`, which only the final trainings use, `warm_start` (a warm
+        stage-2 study has a name and identity of its own; stage 1 and the first set of each view are the cold
+        ones), and named `tuning_from` where given."""
+        return replace(
+            self.shared(), monitor=DEFAULT_MONITOR, ensemble=1, ema_decay=0.0, warm_start=False, transfer=False
+        )
 
     def shared(self) -> Budget:
         """This budget under the name of the budget it shares its tuning with (`tuning_from`, else its own),
@@ -116,10 +121,12 @@ class Budget:
             ema_decay=0.0,
             tuning_design="random",
             warm_start=False,
+            transfer=False,
         )
 
 
-#: the fields only the final trainings use besides `monitor`, `ensemble`, `ema_decay` and `resample_final`
+#: the fields only the final trainings use besides `monitor`, `ensemble`, `ema_decay`, `resample_final` and
+#: `transfer`
 FINAL_SCHEDULE = ("epochs", "extend_epochs", "early_stopping", "improving_window")
 
 BUDGETS: dict[str, Budget] = {

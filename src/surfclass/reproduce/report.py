@@ -272,6 +272,38 @@ def shared_tuning_text(tuning_from: str | None) -> str:
     return f" (the studies and window lengths of `{tuning_from}`)" if tuning_from else ""
 
 
+def transfer_text(transfer: bool) -> str:
+    """The budget line's words for screening the other sets' points: nothing without it."""
+    if not transfer:
+        return ""
+    return (
+        "; each deep cell screens its own tuned point and the best points of its view's other sets on the final"
+        " schedule (one ensemble member, seed 0) and keeps the one of the highest validation accuracy"
+    )
+
+
+def screening_section(records: list[dict[str, Any]]) -> list[str]:
+    """The points each cell screened (`transfer` budgets): the set each came from and its validation accuracy."""
+    screened = [r for r in records if r.get("screening")]
+    if not screened:
+        return []
+    lines = [
+        "## Screened points (transfer)",
+        "",
+        "Validation accuracy of each candidate point on the final schedule (bold: kept), by the set it was tuned on.",
+        "",
+        "| protocol | set | model | candidates |",
+        "|---|---|---|---|",
+    ]
+    for r in screened:
+        texts = [
+            (f"**{c['from']} {c['val_accuracy']:.4f}**" if c["chosen"] else f"{c['from']} {c['val_accuracy']:.4f}")
+            for c in r["screening"]
+        ]
+        lines.append(f"| {r['protocol']} | {r['features']} | {r['model']} | {', '.join(texts)} |")
+    return [*lines, ""]
+
+
 def averaging_text(ema_decay: float) -> str:
     """The budget line's words for weight averaging: nothing without it."""
     return "" if not ema_decay else f"; weights averaged (EMA, decay {ema_decay:g} per step)"
@@ -305,7 +337,7 @@ def markdown(
         f" (+{budget['extend_epochs']}) epochs, early stop {budget['early_stopping']} on the validation"
         f" {MONITOR_TEXT[budget.get('monitor', 'val_loss')]}, batch {budget['batch_size']}"
         f"{clip_text(budget.get('grad_clip'))}{ensemble_text(budget.get('ensemble', 1))}"
-        f"{averaging_text(budget.get('ema_decay', 0.0))};"
+        f"{averaging_text(budget.get('ema_decay', 0.0))}{transfer_text(budget.get('transfer', False))};"
         f" one training window every {budget['stride_seconds']:g} s ({strides}); test uses every window.",
         f"- Seeds: {meta['seeds']} training seed(s) per cell (0..{meta['seeds'] - 1}); tuning seed 0;"
         f" split seed {meta['split_seed']}.",
@@ -350,6 +382,7 @@ def markdown(
                 f" {r['seq_len']} | {r['seq_seconds']:.2f} | {r['default_seq_len']} |"
             )
         lines.append("")
+    lines += screening_section(reproduction.cell_records())
     return "\n".join(lines)
 
 

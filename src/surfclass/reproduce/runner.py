@@ -37,7 +37,7 @@ from surfclass.reproduce.reference import Reference, reference_for
 from surfclass.splits import KFOLD_PROTOCOLS, PROTOCOLS, SplitConfig
 from surfclass.training.config import TrainConfig
 from surfclass.training.crossval import pool_folds
-from surfclass.training.trainer import RunResult, train
+from surfclass.training.trainer import RunResult, screen, train
 from surfclass.tuning import TuneConfig, finished_trial_seconds, tune
 
 #: the paper's four deep models, in its column order
@@ -529,12 +529,12 @@ class Reproduction:
         params = dict(study["best_params"])
         return CellTuning(seq_len, params, params.pop("lr"), study)
 
-    def train_fold(
+    def fold_config(
         self, protocol: str, model: str, features: str, fold: int | None, tuned: CellTuning, seed: int
-    ) -> tuple[TrainConfig, RunResult, dict[str, Any]]:
-        """Train one seed of a cell (on one test fold of a cross-validation): its config, result and record entry."""
+    ) -> TrainConfig:
+        """The final training of one seed of a cell (on one test fold of a cross-validation) under the budget."""
         rate = self.prepared.view(self.plan.views[features]).rate
-        config = cell_train_config(
+        return cell_train_config(
             self.config.budget,
             TrainConfig(
                 dataset=self.config.dataset,
@@ -549,6 +549,37 @@ class Reproduction:
             ),
             rate,
         )
+
+    def view_sets(self, view: str) -> list[str]:
+        """The sets of the whole table on `view`, whatever sets this reproduction asks for."""
+        table = self.reference.sets if self.reference else list(self.prepared.definition.feature_sets)
+        return [name for name in table if self.plan.views[name] == view]
+
+    def transfer(self, protocol: str, model: str, features: str, own: CellTuning) -> tuple[CellTuning, list[dict]]:
+        """The budget's `transfer`: the cell's own tuned point and the distinct best points of the other sets of
+        its view (their stage-2 studies, computed here when missing), each screened on the final schedule with
+        seed 0 (`screen`); the point of the highest validation accuracy wins, the own point on a tie."""
+        points = [(features, own)]
+        for other in self.view_sets(self.plan.views[features]):
+            tuned = own if other == features else self.tune_cell(protocol, model, other, None)
+            if all((tuned.params, tuned.lr) != (p.params, p.lr) for _, p in points):
+                points.append((other, tuned))
+        screening = [
+            {"from": source, "params": t.params, "lr": t.lr}
+            | screen(self.fold_config(protocol, model, features, None, t, 0), self.workdir)
+            for source, t in points
+        ]
+        best = max(range(len(points)), key=lambda i: (screening[i]["val_accuracy"], -i))
+        chosen = points[best][1]
+        return CellTuning(own.seq_len, chosen.params, chosen.lr, own.study), [
+            {**entry, "chosen": i == best} for i, entry in enumerate(screening)
+        ]
+
+    def train_fold(
+        self, protocol: str, model: str, features: str, fold: int | None, tuned: CellTuning, seed: int
+    ) -> tuple[TrainConfig, RunResult, dict[str, Any]]:
+        """Train one seed of a cell (on one test fold of a cross-validation): its config, result and record entry."""
+        config = self.fold_config(protocol, model, features, fold, tuned, seed)
         started = time.perf_counter()
         result = train(config, self.workdir, resume=True, progress=False)
         metrics = result.metrics
@@ -576,6 +607,10 @@ class Reproduction:
         view = self.plan.views[features]
         folds = self.config.folds_of(protocol)
         tuned = [self.tune_cell(protocol, model, features, fold) for fold in folds]
+        screening = []
+        if self.config.budget.transfer and is_deep(model) and folds == [None]:
+            chosen, screening = self.transfer(protocol, model, features, tuned[0])
+            tuned = [chosen]
         runs = []
         for seed in range(self.config.seeds):
             trained = [
@@ -607,6 +642,7 @@ class Reproduction:
             )
         studies = [t.study for t in tuned if t.study is not None]
         seconds = sum(r["seconds"] for r in runs) + sum(study["seconds"] for study in studies)
+        seconds += sum(entry["seconds"] for entry in screening if not entry["chosen"])  # the chosen one trains on
         rate = self.prepared.view(view).rate
         record = {
             "protocol": protocol,
@@ -620,6 +656,7 @@ class Reproduction:
             "tuning": tuned[0].study,
             "runs": runs,
             "seconds": seconds,
+            **({"screening": screening} if screening else {}),
         }
         if folds != [None]:  # each fold has its own tuning: the record's length is the median over the folds
             record.update(

@@ -316,6 +316,48 @@ def train_ensemble(
     return result
 
 
+def screen(config: TrainConfig, workdir: str | Path | None = None) -> dict[str, Any]:
+    """The validation accuracy that chooses between candidate points of one cell, on the final schedule: of
+    member 0 alone for an ensemble (its validation fold is the same for every candidate), of the whole run for one
+    model. Member 0 is trained in the run directory, so the ensemble of the chosen point continues from it
+    (`train` with `resume`). Returns `val_accuracy` (at the kept epoch), `epochs` and `seconds` (its epochs)."""
+    if config.ensemble == 1 or is_baseline(config.model):
+        result = train(config, workdir, resume=True, progress=False)
+        training = result.metrics["training"]
+        return {
+            "val_accuracy": result.metrics["val"]["accuracy"],
+            "epochs": training["epochs"],
+            "seconds": training["seconds_total"],
+        }
+    run_dir = run_directory(config, workdir)
+    if done := finished_run(run_dir):
+        first = done.metrics["training"]["members"][0]
+        return {
+            "val_accuracy": first["best_val_accuracy"],
+            "epochs": first["epochs"],
+            "seconds": first["seconds_total"],
+        }
+    busy = f"run {run_dir} is being trained"
+    with exclusive(run_dir / LOCK_FILE, busy, "wait for it or use another work directory"):
+        fit_dir = member_dir(run_dir, 0)
+        checkpoint = load_checkpoint(fit_dir) if fit_dir.is_dir() else None
+        write_json_atomic(run_dir / CONFIG_FILE, config.to_dict())
+        if config.threads:
+            torch.set_num_threads(config.threads)
+        prepared = PreparedDataset.open(config.dataset, workdir)
+        scaled = scaled_data(prepared, config.features, config.split, fit_role=("train", "val"))
+        member = config.member(0)
+        data = config_window_data(member, prepared, scaled)
+        model = new_model(member, prepared, data)
+        device = pick_device(config.device)
+        state = fit_model(member, model, data, fit_dir, checkpoint, device, False, None, " member 1 (screening)")
+    return {
+        "val_accuracy": state.history[state.best_epoch - 1]["val_accuracy"],
+        "epochs": state.epoch,
+        "seconds": sum(h["seconds"] for h in state.history),
+    }
+
+
 def finish_run(
     config: TrainConfig,
     prepared: PreparedDataset,
