@@ -4,6 +4,7 @@ instead of writing a short study's best parameters; one `tune` process per study
 import json
 import os
 import re
+import threading
 
 import optuna
 import pytest
@@ -87,6 +88,30 @@ def test_one_tune_process_per_study_of_a_work_directory(tmp_path):
             tune(CONFIG, workdir=tmp_path, storage=storage)
         refused = CliRunner().invoke(app, [*ARGS, "--storage", storage, "--workdir", str(tmp_path)])
         assert refused.exit_code == 2 and refused.stderr.splitlines() == [f"error: {message}"]
+
+
+def test_a_waiting_tune_continues_once_the_other_lets_go(tmp_path):
+    storage = f"sqlite:///{tmp_path / 'studies.db'}"
+    lock = tuning_dir(tmp_path, CONFIG.train.dataset) / f".{CONFIG.study_name}.lock"
+    results = []
+    with exclusive(lock, "another tune", "wait"):
+        waiting = threading.Thread(target=lambda: results.append(tune(CONFIG, tmp_path, storage, wait=True)))
+        waiting.start()
+        waiting.join(timeout=1.0)
+        assert waiting.is_alive() and not (tmp_path / "studies.db").exists()  # it waits, touching nothing
+        study = create_study(CONFIG, storage)  # meanwhile the holder completes the study
+        for k in range(4):
+            study.add_trial(
+                optuna.trial.create_trial(
+                    params={"lr": 1e-3 * (k + 1)},
+                    distributions={"lr": LR},
+                    value=1.0 - 0.1 * k,
+                    user_attrs={"seq_len": 8, "seq_seconds": 8 / 6.5},
+                )
+            )
+    waiting.join(timeout=60)
+    (result,) = results
+    assert result.completed == 4 and result.best_params == {"lr": 4e-3}  # found complete: no trial trained
 
 
 def test_a_trial_without_heartbeats_is_refused_with_what_to_do(tmp_path):

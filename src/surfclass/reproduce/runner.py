@@ -489,7 +489,8 @@ class Reproduction:
 
     def run_study(self, tune_config: TuneConfig, protocol: str, fold: int | None = None) -> dict[str, Any]:
         storage = self.storage(protocol, fold)
-        result = tune(tune_config, workdir=self.workdir, storage=storage, jobs=self.config.jobs)
+        # another reproduction may be tuning the same study (a stage 1, a transfer's other set): wait for it
+        result = tune(tune_config, workdir=self.workdir, storage=storage, jobs=self.config.jobs, wait=True)
         study = optuna.load_study(study_name=result.study_name, storage=storage)
         return {
             "study": result.study_name,

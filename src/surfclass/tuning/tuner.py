@@ -518,17 +518,20 @@ def tune(
     storage: str | None = None,
     jobs: int = 1,
     progress: bool = False,
+    wait: bool = False,
 ) -> TuneResult:
     """Run (or continue) a study with `jobs` worker processes and write its best parameters as JSON;
     `progress` prints a line per finished trial on stderr.
 
     One `tune` process at a time works on a study of a work directory (it holds the study's lock,
-    `surfclass.locks`; its worker processes do not); a study with trials still running elsewhere is refused
-    (`check_complete`) rather than reported short.
+    `surfclass.locks`; its worker processes do not): another is refused at once, or with `wait` waits until the
+    first lets go and then continues the study (finding it complete when the first finished it). A study with
+    trials still running elsewhere is refused (`check_complete`) rather than reported short.
     """
     storage = storage or default_storage(config, workdir)
     lock = tuning_dir(workdir, config.train.dataset) / f".{config.study_name}.lock"
-    with exclusive(lock, f"study {config.study_name} is being tuned", "wait for it or use another work directory"):
+    busy = None if wait else f"study {config.study_name} is being tuned"
+    with exclusive(lock, busy, "wait for it or use another work directory"):
         return tune_locked(config, workdir, storage, jobs, progress)
 
 
