@@ -25,10 +25,9 @@ ARGS = ["tune", "borealtc", "--model", "cnn", "--features", "set_1", "--chunk-se
 LR = optuna.distributions.FloatDistribution(*LR_RANGE, log=True)
 
 
-def study_with_a_running_trial(storage: str, heartbeat: bool = True) -> optuna.trial.Trial:
-    """Three complete trials and a fourth that another worker runs: it sent a heartbeat just now (or none)."""
-    study = create_study(CONFIG, storage)
-    for k in range(3):
+def add_complete_trials(study: optuna.Study, count: int) -> None:
+    """`count` complete trials, the last the best: lr 1e-3, 2e-3, ... with losses 1.0, 0.9, ..."""
+    for k in range(count):
         study.add_trial(
             optuna.trial.create_trial(
                 params={"lr": 1e-3 * (k + 1)},
@@ -37,6 +36,12 @@ def study_with_a_running_trial(storage: str, heartbeat: bool = True) -> optuna.t
                 user_attrs={"seq_len": 8, "seq_seconds": 8 / 6.5},
             )
         )
+
+
+def study_with_a_running_trial(storage: str, heartbeat: bool = True) -> optuna.trial.Trial:
+    """Three complete trials and a fourth that another worker runs: it sent a heartbeat just now (or none)."""
+    study = create_study(CONFIG, storage)
+    add_complete_trials(study, 3)
     with pytest.warns(UserWarning, match="Heartbeat"):
         running = study.ask({"lr": LR})
     if heartbeat:
@@ -99,16 +104,7 @@ def test_a_waiting_tune_continues_once_the_other_lets_go(tmp_path):
         waiting.start()
         waiting.join(timeout=1.0)
         assert waiting.is_alive() and not (tmp_path / "studies.db").exists()  # it waits, touching nothing
-        study = create_study(CONFIG, storage)  # meanwhile the holder completes the study
-        for k in range(4):
-            study.add_trial(
-                optuna.trial.create_trial(
-                    params={"lr": 1e-3 * (k + 1)},
-                    distributions={"lr": LR},
-                    value=1.0 - 0.1 * k,
-                    user_attrs={"seq_len": 8, "seq_seconds": 8 / 6.5},
-                )
-            )
+        add_complete_trials(create_study(CONFIG, storage), 4)  # meanwhile the holder completes the study
     waiting.join(timeout=60)
     (result,) = results
     assert result.completed == 4 and result.best_params == {"lr": 4e-3}  # found complete: no trial trained
