@@ -764,6 +764,28 @@ def test_a_transfer_budget_screens_the_other_sets_points_and_completes_the_best(
     assert f"**{chosen['from']} {chosen['val_accuracy']:.4f}**" in text
 
 
+def test_a_transfer_budget_without_ensembles_screens_whole_models_and_keeps_the_chosen_run(workdir):
+    sobol = replace(TINY, tuning_design="sobol")
+    config = replace(
+        finished_config(),
+        budget=replace(sobol, transfer=True),
+        protocols=("paper",),
+        models=("cnn",),
+        feature_sets=("set_1",),
+        seeds=1,
+    )
+    reproduction = reproduce(config, workdir)
+    (record,) = reproduction.cell_records()
+    (chosen,) = [c for c in record["screening"] if c["chosen"]]
+    # one model per candidate, trained whole: the chosen one is the cell's run, its validation accuracy the same
+    assert record["runs"][0]["val_accuracy"] == chosen["val_accuracy"]
+    for candidate in record["screening"]:
+        tuned = CellTuning(record["seq_len"], candidate["params"], candidate["lr"], None)
+        assert (
+            run_directory(reproduction.fold_config("paper", "cnn", "set_1", None, tuned, 0), workdir) / "bundle.json"
+        ).is_file()
+
+
 def test_ci_tables_show_each_cells_interval_over_test_chunks(finished, tmp_path):
     reproduction, _ = finished
     cnn = next(

@@ -321,7 +321,7 @@ def screen(config: TrainConfig, workdir: str | Path | None = None) -> dict[str, 
     member 0 alone for an ensemble (its validation fold is the same for every candidate), of the whole run for one
     model. Member 0 is trained in the run directory, so the ensemble of the chosen point continues from it
     (`train` with `resume`). Returns `val_accuracy` (at the kept epoch), `epochs` and `seconds` (its epochs)."""
-    if config.ensemble == 1 or is_baseline(config.model):
+    if config.ensemble == 1:
         result = train(config, workdir, resume=True, progress=False)
         training = result.metrics["training"]
         return {
