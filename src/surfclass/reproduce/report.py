@@ -296,10 +296,8 @@ def screening_section(records: list[dict[str, Any]]) -> list[str]:
         "|---|---|---|---|",
     ]
     for r in screened:
-        texts = [
-            (f"**{c['from']} {c['val_accuracy']:.4f}**" if c["chosen"] else f"{c['from']} {c['val_accuracy']:.4f}")
-            for c in r["screening"]
-        ]
+        texts = [f"{c['from']} {c['val_accuracy']:.4f}" for c in r["screening"]]
+        texts = [f"**{t}**" if c["chosen"] else t for t, c in zip(texts, r["screening"], strict=True)]
         lines.append(f"| {r['protocol']} | {r['features']} | {r['model']} | {', '.join(texts)} |")
     return [*lines, ""]
 
@@ -314,6 +312,7 @@ def markdown(
     meta: dict[str, Any],
     rows: list[dict[str, Any]],
     stage1: list[dict[str, Any]],
+    records: list[dict[str, Any]],
     ci: bool = False,
 ) -> str:
     budget = meta["budget"]
@@ -382,7 +381,7 @@ def markdown(
                 f" {r['seq_len']} | {r['seq_seconds']:.2f} | {r['default_seq_len']} |"
             )
         lines.append("")
-    lines += screening_section(reproduction.cell_records())
+    lines += screening_section(records)
     return "\n".join(lines)
 
 
@@ -483,7 +482,7 @@ def write_report(reproduction: Reproduction, results_dir: str | Path, ci: bool =
     ]
     meta = header(reproduction, rows, records, stage1)
     paths = {"md": folder / "table.md", "csv": folder / "table.csv", "json": folder / "table.json"}
-    write_text_atomic(paths["md"], markdown(reproduction, meta, rows, stage1, ci) + "\n")
+    write_text_atomic(paths["md"], markdown(reproduction, meta, rows, stage1, records, ci) + "\n")
     write_text_atomic(paths["csv"], csv_text(rows))
     write_json_atomic(
         paths["json"], {**meta, "cells": rows, "stage1": stage1, "goals": goals(reproduction, rows), "records": records}

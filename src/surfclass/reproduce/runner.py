@@ -333,11 +333,16 @@ class Reproduction:
         )
 
     def is_done(self, path: Path) -> bool:
-        """A step is done when its record exists; a cell's record must also hold a run of every seed asked for
-        (one computed with fewer seeds is continued: its finished trainings are found, the missing seeds train)."""
+        """A step is done when its record exists; a cell's when it also holds a run of every seed asked for."""
+        return self.finished_cell(path) is not None if path.parent.name == "cells" else path.is_file()
+
+    def finished_cell(self, path: Path) -> dict[str, Any] | None:
+        """A cell's record when it holds a run of every seed asked for, else None: one computed with fewer seeds
+        is continued (its finished trainings are found, the missing seeds train)."""
         if not path.is_file():
-            return False
-        return path.parent.name != "cells" or len(read_record(path, "runs")["runs"]) >= self.config.seeds
+            return None
+        record = read_record(path, "runs")
+        return record if len(record["runs"]) >= self.config.seeds else None
 
     def pending(self) -> int:
         return sum(not self.is_done(path) for _, _, path, _ in self.steps())
@@ -349,9 +354,8 @@ class Reproduction:
         for protocol in PROTOCOLS:
             for features in self.plan.sets:
                 for model in self.plan.models:
-                    path = self.cell_path(protocol, model, features)
-                    if self.is_done(path):
-                        record = read_record(path, "runs")
+                    record = self.finished_cell(self.cell_path(protocol, model, features))
+                    if record is not None:
                         records.append({**record, "runs": record["runs"][: self.config.seeds]})
         return records
 

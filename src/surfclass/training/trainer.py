@@ -11,7 +11,7 @@ import io
 import shutil
 import time
 from collections.abc import Callable
-from contextlib import nullcontext
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -90,9 +90,14 @@ def train(
         return done
     if config.log == "tensorboard":  # before any work
         require("tensorboard", "--log tensorboard")
-    busy = f"run {run_dir} is being trained"
-    with exclusive(run_dir / LOCK_FILE, busy, "wait for it or use another work directory"):
+    with run_lock(run_dir):
         return train_locked(config, run_dir, workdir, resume, force, progress, on_epoch)
+
+
+def run_lock(run_dir: Path) -> AbstractContextManager[None]:
+    """The lock of one run directory: another process asking to train it is refused at once."""
+    busy = f"run {run_dir} is being trained"
+    return exclusive(run_dir / LOCK_FILE, busy, "wait for it or use another work directory")
 
 
 def finished_run(run_dir: Path) -> RunResult | None:
@@ -271,19 +276,16 @@ def train_ensemble(
     that did not train on it); the test windows are evaluated once, with the members' averaged probabilities.
     """
     started = time.perf_counter()
-    scaled = scaled_data(prepared, config.features, config.split, fit_role=("train", "val"))
+    scaled = ensemble_scaled_data(config, prepared)
     members, member_data, summaries = [], [], []
     for fold in range(config.ensemble):
-        member = config.member(fold)
-        data = config_window_data(member, prepared, scaled)
-        model = new_model(member, prepared, data)
         label = f" member {fold + 1}/{config.ensemble}"
-        state = fit_model(
-            member, model, data, member_dir(run_dir, fold), checkpoints[fold], device, progress, on_epoch, label
+        model, data, summary = fit_member(
+            config, prepared, scaled, run_dir, fold, checkpoints[fold], device, progress, on_epoch, label
         )
         members.append(model)
         member_data.append(data)
-        summaries.append({"fold": fold, "seed": member.seed, **training_summary(member, state, data, model)})
+        summaries.append(summary)
     ensemble = Ensemble(members)
     data = config_window_data(config, prepared, scaled)  # the test windows, the same for every member
     out_of_fold = [
@@ -316,6 +318,31 @@ def train_ensemble(
     return result
 
 
+def ensemble_scaled_data(config: TrainConfig, prepared: PreparedDataset) -> ScaledData:
+    """The scaler every member of an ensemble shares: fitted on all non-test rows."""
+    return scaled_data(prepared, config.features, config.split, fit_role=("train", "val"))
+
+
+def fit_member(
+    config: TrainConfig,
+    prepared: PreparedDataset,
+    scaled: ScaledData,
+    run_dir: Path,
+    fold: int,
+    checkpoint: tuple[dict[str, torch.Tensor], dict[str, Any]] | None,
+    device: torch.device,
+    progress: bool,
+    on_epoch: Callable[[dict[str, Any]], None] | None,
+    label: str,
+) -> tuple[nn.Module, WindowData, dict[str, Any]]:
+    """Fit member `fold` of an ensemble run in its own folder: its model, windows and training summary."""
+    member = config.member(fold)
+    data = config_window_data(member, prepared, scaled)
+    model = new_model(member, prepared, data)
+    state = fit_model(member, model, data, member_dir(run_dir, fold), checkpoint, device, progress, on_epoch, label)
+    return model, data, {"fold": fold, "seed": member.seed, **training_summary(member, state, data, model)}
+
+
 def screen(config: TrainConfig, workdir: str | Path | None = None) -> dict[str, Any]:
     """The validation accuracy that chooses between candidate points of one cell, on the final schedule: of
     member 0 alone for an ensemble (its validation fold is the same for every candidate), of the whole run for one
@@ -332,30 +359,19 @@ def screen(config: TrainConfig, workdir: str | Path | None = None) -> dict[str, 
     run_dir = run_directory(config, workdir)
     if done := finished_run(run_dir):
         first = done.metrics["training"]["members"][0]
-        return {
-            "val_accuracy": first["best_val_accuracy"],
-            "epochs": first["epochs"],
-            "seconds": first["seconds_total"],
-        }
-    busy = f"run {run_dir} is being trained"
-    with exclusive(run_dir / LOCK_FILE, busy, "wait for it or use another work directory"):
-        fit_dir = member_dir(run_dir, 0)
-        checkpoint = load_checkpoint(fit_dir) if fit_dir.is_dir() else None
-        write_json_atomic(run_dir / CONFIG_FILE, config.to_dict())
-        if config.threads:
-            torch.set_num_threads(config.threads)
-        prepared = PreparedDataset.open(config.dataset, workdir)
-        scaled = scaled_data(prepared, config.features, config.split, fit_role=("train", "val"))
-        member = config.member(0)
-        data = config_window_data(member, prepared, scaled)
-        model = new_model(member, prepared, data)
-        device = pick_device(config.device)
-        state = fit_model(member, model, data, fit_dir, checkpoint, device, False, None, " member 1 (screening)")
-    return {
-        "val_accuracy": state.history[state.best_epoch - 1]["val_accuracy"],
-        "epochs": state.epoch,
-        "seconds": sum(h["seconds"] for h in state.history),
-    }
+    else:
+        with run_lock(run_dir):
+            fit_dir = member_dir(run_dir, 0)
+            checkpoint = load_checkpoint(fit_dir) if fit_dir.is_dir() else None
+            write_json_atomic(run_dir / CONFIG_FILE, config.to_dict())
+            if config.threads:
+                torch.set_num_threads(config.threads)
+            prepared = PreparedDataset.open(config.dataset, workdir)
+            scaled = ensemble_scaled_data(config, prepared)
+            device = pick_device(config.device)
+            fitted = fit_member(config, prepared, scaled, run_dir, 0, checkpoint, device, False, None, " screening")
+            first = fitted[2]
+    return {"val_accuracy": first["best_val_accuracy"], "epochs": first["epochs"], "seconds": first["seconds_total"]}
 
 
 def finish_run(
