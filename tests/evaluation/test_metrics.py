@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from surfclass.evaluation.metrics import classification_metrics
+from surfclass.evaluation.metrics import classification_metrics, paired_accuracy_difference
 from surfclass.evaluation.plots import plot_confusion, plot_curves
 
 CLASSES = ["asphalt", "grass", "snow", "tiles"]
@@ -77,3 +77,24 @@ def test_plots_write_png_files_and_leave_no_temporary_file(tmp_path):
         with Image.open(path) as image:
             assert image.format == "PNG"
             assert min(image.size) > 100
+
+
+def test_paired_difference_standard_error_against_its_two_closed_forms():
+    rng = np.random.default_rng(3)
+    correct, baseline = rng.random(600) < 0.9, rng.random(600) < 0.85
+    # one window per group: the standard error of a mean of independent differences
+    difference, error = paired_accuracy_difference(correct, baseline, np.arange(600))
+    d = correct.astype(float) - baseline
+    assert difference == pytest.approx(d.mean())
+    assert error == pytest.approx(d.std(ddof=1) / math.sqrt(600))
+    # 40 groups of 15 windows (labelled in any order): the standard error of the 40 group means
+    groups = rng.permutation(np.repeat(np.arange(100, 140), 15))
+    difference, error = paired_accuracy_difference(correct, baseline, groups)
+    means = np.array([d[groups == g].mean() for g in range(100, 140)])
+    assert difference == pytest.approx(means.mean())
+    assert error == pytest.approx(means.std(ddof=1) / math.sqrt(40))
+    # correlated windows widen it: the same differences grouped by their sign
+    assert paired_accuracy_difference(correct, baseline, np.sign(d).astype(int))[1] > error
+    assert paired_accuracy_difference(correct, baseline, np.zeros(600, int))[1] == math.inf
+    with pytest.raises(ValueError, match="600 windows but 3 group labels"):
+        paired_accuracy_difference(correct, baseline, np.arange(3))

@@ -746,6 +746,14 @@ def test_a_transfer_budget_screens_the_other_sets_points_and_completes_the_best(
     (chosen,) = [c for c in screening if c["chosen"]]
     assert chosen["val_accuracy"] == max(c["val_accuracy"] for c in screening)
     assert (record["params"], record["lr"]) == (chosen["params"], chosen["lr"])
+    # each candidate's paired difference to the own point, with a standard error over validation chunks
+    assert (screening[0]["difference"], screening[0]["standard_error"]) == (0.0, 0.0)
+    for candidate in screening[1:]:
+        assert candidate["difference"] == pytest.approx(candidate["val_accuracy"] - screening[0]["val_accuracy"])
+        assert candidate["standard_error"] > 0 or candidate["difference"] == 0
+    # the screened accuracy, predicted again, is member 0's at its kept epoch
+    members = json.loads((workdir / record["runs"][0]["run"] / "bundle.json").read_text())["metrics"]["training"]
+    assert chosen["val_accuracy"] == pytest.approx(members["members"][0]["best_val_accuracy"], abs=1e-12)
     for candidate in screening:  # each screened by member 0 of its ensemble on the final schedule
         tuned = CellTuning(record["seq_len"], candidate["params"], candidate["lr"], None)
         run_dir = run_directory(reproduction.fold_config("paper", "cnn", "set_1", None, tuned, 0), workdir)
@@ -761,7 +769,8 @@ def test_a_transfer_budget_screens_the_other_sets_points_and_completes_the_best(
         assert continued[role]["accuracy"] == at_once.metrics[role]["accuracy"]
     text = write_report(reproduction, tmp_path / "report")["md"].read_text()
     assert "screens its own tuned point and the best points of its view's other sets" in text
-    assert f"**{chosen['from']} {chosen['val_accuracy']:.4f}**" in text
+    paired = "" if chosen is screening[0] else f" ({chosen['difference']:+.4f} ± {chosen['standard_error']:.4f})"
+    assert f"**{chosen['from']} {chosen['val_accuracy']:.4f}{paired}**" in text
 
 
 def test_a_transfer_budget_without_ensembles_screens_whole_models_and_keeps_the_chosen_run(workdir):
@@ -784,6 +793,15 @@ def test_a_transfer_budget_without_ensembles_screens_whole_models_and_keeps_the_
         assert (
             run_directory(reproduction.fold_config("paper", "cnn", "set_1", None, tuned, 0), workdir) / "bundle.json"
         ).is_file()
+    # a margin no difference exceeds keeps the own point; the screened runs are found, not trained again
+    strict = replace(config, budget=replace(config.budget, transfer_margin=1e6))
+    (kept,) = reproduce(strict, workdir).cell_records()
+    assert [c["chosen"] for c in kept["screening"]] == [True] + [False] * (len(kept["screening"]) - 1)
+    assert [c["val_accuracy"] for c in kept["screening"]] == [c["val_accuracy"] for c in record["screening"]]
+    assert (kept["params"], kept["lr"]) == (kept["screening"][0]["params"], kept["screening"][0]["lr"])
+    assert kept["runs"][0]["val_accuracy"] == kept["screening"][0]["val_accuracy"]
+    with pytest.raises(ConfigError, match="transfer_margin must be a number of standard errors >= 0, not -1"):
+        replace(config.budget, transfer_margin=-1)
 
 
 def test_ci_tables_show_each_cells_interval_over_test_chunks(finished, tmp_path):

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from surfclass.bench.windows import frame_windows, iterate_naive, naive_windows
 from surfclass.errors import ConfigError
 from surfclass.splits import SplitConfig, make_split
-from surfclass.windows import ResampledWindows, WindowSet, window_starts
+from surfclass.windows import ResampledWindows, WindowSet
 
 
 def loop_windows(segments, seq_len, stride):
@@ -112,10 +112,14 @@ def test_bad_arguments():
     st.integers(1, 12),
     st.integers(1, 5),
 )
-def test_window_starts_match_the_loop(lengths, seq_len, stride):
+def test_window_starts_and_segments_match_the_loop(lengths, seq_len, stride):
     bounds = np.cumsum([0, *lengths])
     segments = np.stack([bounds[:-1], bounds[1:]], axis=1)
-    assert window_starts(segments, seq_len, stride).tolist() == loop_windows(segments, seq_len, stride)
+    windows = WindowSet(np.zeros((bounds[-1], 1), np.float32), np.zeros(bounds[-1]), segments, seq_len, stride)
+    assert windows.starts.tolist() == loop_windows(segments, seq_len, stride)
+    # each window's segment: the one whose loop gave it
+    expected = [i for i, segment in enumerate(segments) for _ in loop_windows([segment], seq_len, stride)]
+    assert windows.segment.tolist() == expected
 
 
 def phased_loop(segments, seq_len, stride, phases):

@@ -1,7 +1,9 @@
-"""Classification metrics (scikit-learn): accuracy, per-class and averaged precision/recall/F1, confusion."""
+"""Classification metrics (scikit-learn): accuracy, per-class and averaged precision/recall/F1, confusion; the
+standard error of two models' accuracy difference on the same windows."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -46,3 +48,18 @@ def classification_metrics(y_true: np.ndarray, y_pred: np.ndarray, classes: list
         **averages,
         "confusion": confusion.tolist(),
     }
+
+
+def paired_accuracy_difference(correct: np.ndarray, baseline: np.ndarray, groups: np.ndarray) -> tuple[float, float]:
+    """The accuracy of one model minus another's on the same windows (`correct`, `baseline`: whether each
+    predicted each window right) and the standard error of that difference when the windows of a group (a
+    chunk) are correlated: the cluster-robust standard error of a mean, with the G / (G − 1) factor of G groups.
+    One group or none gives an infinite standard error."""
+    difference = np.asarray(correct, dtype=np.float64) - np.asarray(baseline, dtype=np.float64)
+    if len(difference) != len(groups):
+        raise ValueError(f"{len(difference)} windows but {len(groups)} group labels")
+    mean = float(difference.mean()) if len(difference) else 0.0
+    sums = np.bincount(np.unique(groups, return_inverse=True)[1], weights=difference - mean)
+    if len(sums) < 2:
+        return mean, math.inf
+    return mean, math.sqrt(len(sums) / (len(sums) - 1) * float(np.sum(sums**2))) / len(difference)

@@ -60,6 +60,9 @@ class Budget:
     #: deep cells (protocols without test folds): also screen the best stage-2 points of the view's other sets
     #: on the final schedule (one ensemble member each, or one model); the highest validation accuracy wins
     transfer: bool = False
+    #: with `transfer`: another set's point replaces the cell's own only where its validation accuracy is higher
+    #: by more than this many standard errors of the paired difference (windows grouped by chunk); 0: any margin
+    transfer_margin: float = 0.0
 
     def __post_init__(self) -> None:
         check_monitor(self.monitor)
@@ -71,6 +74,8 @@ class Budget:
             isinstance(self.tuning_from, str) and re.fullmatch(BUDGET_NAME, self.tuning_from)
         ):
             raise ConfigError(f"tuning_from must name a budget (letters, digits or _), not {self.tuning_from!r}")
+        if not (isinstance(self.transfer_margin, int | float) and 0 <= self.transfer_margin < math.inf):
+            raise ConfigError(f"transfer_margin must be a number of standard errors >= 0, not {self.transfer_margin!r}")
 
     def stride(self, rate: float) -> int:
         """Rows between consecutive training windows on a view sampled at `rate` Hz."""
@@ -94,11 +99,17 @@ class Budget:
 
     def for_tuning(self) -> Budget:
         """The budget whose studies and window lengths this one shares: the same but for `monitor`, `ensemble`,
-        `ema_decay`, `resample_final` and `transfer`, which only the final trainings use, `warm_start` (a warm
-        stage-2 study has a name and identity of its own; stage 1 and the first set of each view are the cold
-        ones), and named `tuning_from` where given."""
+        `ema_decay`, `resample_final` and `transfer` (with its margin), which only the final trainings use,
+        `warm_start` (a warm stage-2 study has a name and identity of its own; stage 1 and the first set of each
+        view are the cold ones), and named `tuning_from` where given."""
         return replace(
-            self.shared(), monitor=DEFAULT_MONITOR, ensemble=1, ema_decay=0.0, warm_start=False, transfer=False
+            self.shared(),
+            monitor=DEFAULT_MONITOR,
+            ensemble=1,
+            ema_decay=0.0,
+            warm_start=False,
+            transfer=False,
+            transfer_margin=0.0,
         )
 
     def shared(self) -> Budget:
@@ -122,11 +133,12 @@ class Budget:
             tuning_design="random",
             warm_start=False,
             transfer=False,
+            transfer_margin=0.0,
         )
 
 
-#: the fields only the final trainings use besides `monitor`, `ensemble`, `ema_decay`, `resample_final` and
-#: `transfer`
+#: the fields only the final trainings use besides `monitor`, `ensemble`, `ema_decay`, `resample_final`,
+#: `transfer` and `transfer_margin`
 FINAL_SCHEDULE = ("epochs", "extend_epochs", "early_stopping", "improving_window")
 
 BUDGETS: dict[str, Budget] = {
@@ -145,7 +157,7 @@ BUDGETS: dict[str, Budget] = {
 
 
 #: the budget fields that may be 0 (no extension round, every row); the other numbers must be positive
-MAY_BE_ZERO = ("extend_epochs", "stride_seconds", "ema_decay")
+MAY_BE_ZERO = ("extend_epochs", "stride_seconds", "ema_decay", "transfer_margin")
 
 
 def get_budget(spec: str) -> Budget:

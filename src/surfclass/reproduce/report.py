@@ -272,13 +272,19 @@ def shared_tuning_text(tuning_from: str | None) -> str:
     return f" (the studies and window lengths of `{tuning_from}`)" if tuning_from else ""
 
 
-def transfer_text(transfer: bool) -> str:
+def transfer_text(transfer: bool, margin: float = 0.0) -> str:
     """The budget line's words for screening the other sets' points: nothing without it."""
     if not transfer:
         return ""
+    rule = (
+        f" among those whose paired validation difference to its own exceeds {margin:g} standard errors (windows"
+        " grouped by chunk), else its own"
+        if margin
+        else ""
+    )
     return (
         "; each deep cell screens its own tuned point and the best points of its view's other sets on the final"
-        " schedule (one ensemble member, seed 0) and keeps the one of the highest validation accuracy"
+        f" schedule (one ensemble member, seed 0) and keeps the one of the highest validation accuracy{rule}"
     )
 
 
@@ -290,16 +296,27 @@ def screening_section(records: list[dict[str, Any]]) -> list[str]:
     lines = [
         "## Screened points (transfer)",
         "",
-        "Validation accuracy of each candidate point on the final schedule (bold: kept), by the set it was tuned on.",
+        "Validation accuracy of each candidate point on the final schedule (bold: kept), by the set it was tuned on;"
+        " in brackets, its paired difference to the cell's own point ± the standard error (windows grouped by chunk).",
         "",
         "| protocol | set | model | candidates |",
         "|---|---|---|---|",
     ]
     for r in screened:
-        texts = [f"{c['from']} {c['val_accuracy']:.4f}" for c in r["screening"]]
+        own, *others = r["screening"]
+        texts = [f"{own['from']} {own['val_accuracy']:.4f}"]
+        texts += [f"{c['from']} {c['val_accuracy']:.4f}{difference_text(c)}" for c in others]
         texts = [f"**{t}**" if c["chosen"] else t for t, c in zip(texts, r["screening"], strict=True)]
         lines.append(f"| {r['protocol']} | {r['features']} | {r['model']} | {', '.join(texts)} |")
     return [*lines, ""]
+
+
+def difference_text(candidate: dict[str, Any]) -> str:
+    """A screened candidate's paired difference to the own point and its standard error (none in a record from
+    before they were kept)."""
+    if "standard_error" not in candidate:
+        return ""
+    return f" ({candidate['difference']:+.4f} ± {candidate['standard_error']:.4f})"
 
 
 def averaging_text(ema_decay: float) -> str:
@@ -336,7 +353,8 @@ def markdown(
         f" (+{budget['extend_epochs']}) epochs, early stop {budget['early_stopping']} on the validation"
         f" {MONITOR_TEXT[budget.get('monitor', 'val_loss')]}, batch {budget['batch_size']}"
         f"{clip_text(budget.get('grad_clip'))}{ensemble_text(budget.get('ensemble', 1))}"
-        f"{averaging_text(budget.get('ema_decay', 0.0))}{transfer_text(budget.get('transfer', False))};"
+        f"{averaging_text(budget.get('ema_decay', 0.0))}"
+        f"{transfer_text(budget.get('transfer', False), budget.get('transfer_margin', 0.0))};"
         f" one training window every {budget['stride_seconds']:g} s ({strides}); test uses every window.",
         f"- Seeds: {meta['seeds']} training seed(s) per cell (0..{meta['seeds'] - 1}); tuning seed 0;"
         f" split seed {meta['split_seed']}.",

@@ -28,6 +28,7 @@ import optuna
 
 from surfclass.datasets.store import PreparedDataset
 from surfclass.errors import ConfigError, DataError
+from surfclass.evaluation.metrics import paired_accuracy_difference
 from surfclass.io import read_json, write_json_atomic
 from surfclass.models import BASELINES, baseline_module, canonical_name, is_baseline, list_models
 from surfclass.paths import resolve_workdir
@@ -563,18 +564,30 @@ class Reproduction:
     def transfer(self, protocol: str, model: str, features: str, own: CellTuning) -> tuple[CellTuning, list[dict]]:
         """The budget's `transfer`: the cell's own tuned point and the distinct best points of the other sets of
         its view (their stage-2 studies, computed here when missing), each screened on the final schedule with
-        seed 0 (`screen`); the point of the highest validation accuracy wins, the own point on a tie."""
+        seed 0 (`screen`). Of the points whose validation accuracy beats the own one's by more than the budget's
+        `transfer_margin` standard errors of the paired difference, the highest wins; none: the own point."""
         points = [(features, own)]
         for other in self.view_sets(self.plan.views[features]):
             tuned = own if other == features else self.tune_cell(protocol, model, other, None)
             if all((tuned.params, tuned.lr) != (p.params, p.lr) for _, p in points):
                 points.append((other, tuned))
-        screening = [
-            {"from": source, "params": t.params, "lr": t.lr}
-            | screen(self.fold_config(protocol, model, features, None, t, 0), self.workdir)
-            for source, t in points
+        screened = [screen(self.fold_config(protocol, model, features, None, t, 0), self.workdir) for _, t in points]
+        own_correct = screened[0]["val_correct"]
+        screening = []
+        for (source, tuned), result in zip(points, screened, strict=True):
+            correct, chunks = result.pop("val_correct"), result.pop("val_chunk")
+            difference, error = paired_accuracy_difference(correct, own_correct, chunks)
+            screening.append(
+                {"from": source, "params": tuned.params, "lr": tuned.lr, **result}
+                | {"difference": difference, "standard_error": error}
+            )
+        margin = self.config.budget.transfer_margin
+        eligible = [0] + [
+            i
+            for i, entry in enumerate(screening[1:], 1)
+            if entry["difference"] > (margin * entry["standard_error"] if margin else 0.0)
         ]
-        best = max(range(len(points)), key=lambda i: (screening[i]["val_accuracy"], -i))
+        best = max(eligible, key=lambda i: (screening[i]["val_accuracy"], -i))
         chosen = points[best][1]
         return CellTuning(own.seq_len, chosen.params, chosen.lr, own.study), [
             {**entry, "chosen": i == best} for i, entry in enumerate(screening)

@@ -29,13 +29,13 @@ from surfclass.evaluation.chunks import assign_chunks, chunk_report, predictions
 from surfclass.evaluation.metrics import classification_metrics
 from surfclass.evaluation.open_set import FALSE_REJECTION, max_probability, rejection_report, rejection_threshold
 from surfclass.evaluation.plots import plot_confusion, plot_curves, plot_reliability
-from surfclass.inference.bundle import save_bundle
+from surfclass.inference.bundle import load, save_bundle
 from surfclass.inference.meta import BUNDLE_FILE, bundle_meta
 from surfclass.inference.onnx import require
 from surfclass.io import read_json, write_json_atomic, write_text_atomic
 from surfclass.locks import LOCK_FILE, exclusive
 from surfclass.models import MAHALANOBIS, baseline_function, create_model, is_baseline
-from surfclass.models.ensemble import Ensemble
+from surfclass.models.ensemble import Ensemble, members_of
 from surfclass.models.rejection import MahalanobisScore, ScoredModel
 from surfclass.paths import resolve_workdir
 from surfclass.progress import STDERR
@@ -344,21 +344,23 @@ def fit_member(
 
 
 def screen(config: TrainConfig, workdir: str | Path | None = None) -> dict[str, Any]:
-    """The validation accuracy that chooses between candidate points of one cell, on the final schedule: of
-    member 0 alone for an ensemble (its validation fold is the same for every candidate), of the whole run for one
-    model. Member 0 is trained in the run directory, so the ensemble of the chosen point continues from it
-    (`train` with `resume`). Returns `val_accuracy` (at the kept epoch), `epochs` and `seconds` (its epochs)."""
-    if config.ensemble == 1:
-        result = train(config, workdir, resume=True, progress=False)
-        training = result.metrics["training"]
-        return {
-            "val_accuracy": result.metrics["val"]["accuracy"],
-            "epochs": training["epochs"],
-            "seconds": training["seconds_total"],
-        }
+    """What chooses between candidate points of one cell, on the final schedule: the validation predictions of
+    member 0 alone for an ensemble (its validation fold is the same for every candidate), of the whole run for
+    one model. Member 0 is trained in the run directory, so the ensemble of the chosen point continues from it
+    (`train` with `resume`). Returns `val_accuracy` (at the kept epoch), `epochs` and `seconds` (its epochs),
+    and per validation window `val_correct` (predicted right) and `val_chunk` (its chunk of the split)."""
     run_dir = run_directory(config, workdir)
+    member = config if config.ensemble == 1 else config.member(0)
+    if config.ensemble == 1:
+        train(config, workdir, resume=True, progress=False)
+    prepared = PreparedDataset.open(config.dataset, workdir)
+    scaled = None if config.ensemble == 1 else ensemble_scaled_data(config, prepared)
+    device = pick_device(config.device)
     if done := finished_run(run_dir):
-        first = done.metrics["training"]["members"][0]
+        training = done.metrics["training"]
+        summary = training if config.ensemble == 1 else training["members"][0]
+        model = members_of(load(run_dir).model)[0].to(device)
+        val = config_window_data(member, prepared, scaled).windows["val"]
     else:
         with run_lock(run_dir):
             fit_dir = member_dir(run_dir, 0)
@@ -366,12 +368,18 @@ def screen(config: TrainConfig, workdir: str | Path | None = None) -> dict[str, 
             write_json_atomic(run_dir / CONFIG_FILE, config.to_dict())
             if config.threads:
                 torch.set_num_threads(config.threads)
-            prepared = PreparedDataset.open(config.dataset, workdir)
-            scaled = ensemble_scaled_data(config, prepared)
-            device = pick_device(config.device)
-            fitted = fit_member(config, prepared, scaled, run_dir, 0, checkpoint, device, False, None, " screening")
-            first = fitted[2]
-    return {"val_accuracy": first["best_val_accuracy"], "epochs": first["epochs"], "seconds": first["seconds_total"]}
+            model, data, summary = fit_member(
+                config, prepared, scaled, run_dir, 0, checkpoint, device, False, None, " screening"
+            )
+            val = data.windows["val"]
+    correct = predict_logits(model, val, config.batch_size, device).argmax(axis=1) == val.labels
+    return {
+        "val_accuracy": float(correct.mean()),
+        "epochs": summary["epochs"],
+        "seconds": summary["seconds_total"],
+        "val_correct": correct,
+        "val_chunk": val.segment,
+    }
 
 
 def finish_run(

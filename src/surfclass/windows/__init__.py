@@ -29,18 +29,12 @@ def window_positions(segments: np.ndarray, seq_len: int, stride: int = 1) -> tup
     return segment, rank
 
 
-def window_starts(segments: np.ndarray, seq_len: int, stride: int = 1) -> np.ndarray:
-    """Start rows of all windows of length `seq_len` with `stride` inside each [start, stop) segment."""
-    segments = np.asarray(segments, dtype=np.int64).reshape(-1, 2)
-    segment, rank = window_positions(segments, seq_len, stride)
-    return segments[segment, 0] + rank * stride
-
-
 class WindowSet:
     """All windows of one role (e.g. train) over a shared data array.
 
     `data` is (rows, channels) float32; `labels` holds one class code per row. Window i covers
-    rows [starts[i], starts[i] + seq_len) and is labelled by its last row.
+    rows [starts[i], starts[i] + seq_len) and is labelled by its last row; `segment[i]` is the index of the
+    segment (a split's chunk) it lies in.
     """
 
     def __init__(
@@ -53,7 +47,9 @@ class WindowSet:
         self.data = np.ascontiguousarray(data)
         self.seq_len = int(seq_len)
         self.stride = int(stride)
-        self.starts = window_starts(segments, self.seq_len, self.stride)
+        segments = np.asarray(segments, dtype=np.int64).reshape(-1, 2)
+        self.segment, rank = window_positions(segments, self.seq_len, self.stride)
+        self.starts = segments[self.segment, 0] + rank * self.stride
         self.labels = np.asarray(labels)[self.starts + self.seq_len - 1].astype(np.int64)
         self._offsets = np.arange(self.seq_len, dtype=np.int64)
 
