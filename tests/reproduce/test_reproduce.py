@@ -771,6 +771,13 @@ def test_a_transfer_budget_screens_the_other_sets_points_and_completes_the_best(
     assert "screens its own tuned point and the best points of its view's other sets" in text
     paired = "" if chosen is screening[0] else f" ({chosen['difference']:+.4f} ± {chosen['standard_error']:.4f})"
     assert f"**{chosen['from']} {chosen['val_accuracy']:.4f}{paired}**" in text
+    # screened again under a margin, the finished ensemble's member 0 predicts what its screen did
+    strict = replace(config, budget=replace(transferring, transfer_margin=1e6))
+    (kept,) = reproduce(strict, workdir).cell_records()
+    for again, first in zip(kept["screening"], screening, strict=True):
+        assert (again["val_accuracy"], again["difference"]) == (first["val_accuracy"], first["difference"])
+        assert again["standard_error"] == pytest.approx(first["standard_error"], rel=1e-12)
+    assert [c["chosen"] for c in kept["screening"]] == [True] + [False] * (len(screening) - 1)
 
 
 def test_a_transfer_budget_without_ensembles_screens_whole_models_and_keeps_the_chosen_run(workdir):
