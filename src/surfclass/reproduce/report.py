@@ -303,17 +303,18 @@ def screening_section(records: list[dict[str, Any]]) -> list[str]:
         "|---|---|---|---|",
     ]
     for r in screened:
-        own, *others = r["screening"]
-        texts = [f"{own['from']} {own['val_accuracy']:.4f}"]
-        texts += [f"{c['from']} {c['val_accuracy']:.4f}{difference_text(c)}" for c in others]
+        texts = [
+            f"{c['from']} {c['val_accuracy']:.4f}{difference_text(c) if i else ''}"
+            for i, c in enumerate(r["screening"])
+        ]
         texts = [f"**{t}**" if c["chosen"] else t for t, c in zip(texts, r["screening"], strict=True)]
         lines.append(f"| {r['protocol']} | {r['features']} | {r['model']} | {', '.join(texts)} |")
     return [*lines, ""]
 
 
 def difference_text(candidate: dict[str, Any]) -> str:
-    """A screened candidate's paired difference to the own point and its standard error (none in a record from
-    before they were kept)."""
+    """Another set's screened candidate: its paired difference to the own point and its standard error (none in a
+    record from before they were kept)."""
     if "standard_error" not in candidate:
         return ""
     return f" ({candidate['difference']:+.4f} ± {candidate['standard_error']:.4f})"

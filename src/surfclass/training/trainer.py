@@ -350,7 +350,6 @@ def screen(config: TrainConfig, workdir: str | Path | None = None) -> dict[str, 
     (`train` with `resume`). Returns `val_accuracy` (at the kept epoch), `epochs` and `seconds` (its epochs),
     and per validation window `val_correct` (predicted right) and `val_chunk` (its chunk of the split)."""
     run_dir = run_directory(config, workdir)
-    member = config if config.ensemble == 1 else config.member(0)
     if config.ensemble == 1:
         train(config, workdir, resume=True, progress=False)
     prepared = PreparedDataset.open(config.dataset, workdir)
@@ -360,6 +359,7 @@ def screen(config: TrainConfig, workdir: str | Path | None = None) -> dict[str, 
         training = done.metrics["training"]
         summary = training if config.ensemble == 1 else training["members"][0]
         model = members_of(load(run_dir).model)[0].to(device)
+        member = config if config.ensemble == 1 else config.member(0)
         val = config_window_data(member, prepared, scaled).windows["val"]
     else:
         with run_lock(run_dir):
